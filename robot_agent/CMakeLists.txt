@@ -1,0 +1,13 @@
+# swarm::robot_agent: the robot interface (sensor frame, actuator command, robot spec) and the
+# controllers. Links neither Fast DDS nor Box2D (tests/link_check proves it), so the same code
+# builds for the simulator, the DDS agent and a robot's firmware.
+add_library(swarm_robot_agent
+  src/robot_spec.cpp
+  src/navigation.cpp
+  src/registry.cpp
+  src/random_walk_controller.cpp
+)
+add_library(swarm::robot_agent ALIAS swarm_robot_agent)
+target_include_directories(swarm_robot_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(swarm_robot_agent PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE swarm_warnings)

@@ -1,0 +1,23 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+add_library(swarm_catch_main OBJECT catch_main.cpp)
+target_link_libraries(swarm_catch_main PUBLIC Catch2::Catch2)
+
+# One executable per test file; tests/<part>/test_*.cpp links swarm::<part>.
+# CTest sees every Catch2 test case by name.
+function(swarm_add_tests part)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/test_*.cpp)
+  foreach(src IN LISTS sources)
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src} $<TARGET_OBJECTS:swarm_catch_main>)
+    target_link_libraries(${name} PRIVATE Catch2::Catch2 swarm::${part} swarm_warnings)
+    target_compile_definitions(${name} PRIVATE
+      SWARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SWARM_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+    catch_discover_tests(${name} TEST_PREFIX "${part}: " PROPERTIES TIMEOUT 600)
+  endforeach()
+endfunction()
+
+swarm_add_tests(robot_agent)
+swarm_add_tests(comm_model)
+swarm_add_tests(world_server)

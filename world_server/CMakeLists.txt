@@ -1,0 +1,17 @@
+# swarm::world_server: scenario loading, Box2D world, sensor models, the tick loop and the run
+# outputs. The world_server executable (DDS shell) is added by the distributed-run work.
+find_package(box2d REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+
+add_library(swarm_world_server
+  src/scenario.cpp
+  src/world.cpp
+  src/simulation.cpp
+  src/run_output.cpp
+)
+add_library(swarm::world_server ALIAS swarm_world_server)
+target_include_directories(swarm_world_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(swarm_world_server
+  PUBLIC swarm::robot_agent swarm::comm_model Threads::Threads
+  PRIVATE box2d::box2d yaml-cpp spdlog::spdlog swarm_warnings)
