@@ -14,10 +14,20 @@ function(swarm_add_tests part)
     target_link_libraries(${name} PRIVATE Catch2::Catch2 swarm::${part} swarm_warnings)
     target_compile_definitions(${name} PRIVATE
       SWARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SWARM_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-    catch_discover_tests(${name} TEST_PREFIX "${part}: " PROPERTIES TIMEOUT 600)
+    catch_discover_tests(${name} TEST_PREFIX "${part}/" PROPERTIES TIMEOUT 600)
   endforeach()
 endfunction()
 
 swarm_add_tests(robot_agent)
 swarm_add_tests(comm_model)
 swarm_add_tests(world_server)
+
+# ---- Link check (robot_agent) -------------------------------------------------------------------
+# The controller library links neither Fast DDS nor Box2D: its transitive link interface (walked
+# at the end of configure) and the undefined symbols of the built library are checked by
+# tests/link_check.cmake. Build swarm_robot_agent before running it.
+include(${CMAKE_CURRENT_SOURCE_DIR}/link_check.cmake)
+swarm_add_link_check(swarm_robot_agent "robot_agent: links neither Fast DDS nor Box2D")
+
+# The command-line tests run build/bin/swarm.
+add_dependencies(test_cli swarm)

@@ -1,1 +1,230 @@
-int main() { return 0; }
+// The `swarm` command line: run, check and bench scenarios.
+
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "swarm/world/scenario.h"
+#include "swarm/world/simulation.h"
+
+namespace fs = std::filesystem;
+extern char** environ;
+
+namespace {
+
+constexpr int kExitScenarioError = 2;
+
+// Prints a one-line progress bar on stderr when it is a terminal, at most 5 times a second.
+class ProgressBar {
+ public:
+  explicit ProgressBar(std::string label) : label_(std::move(label)), tty_(isatty(2)) {}
+  void update(std::uint64_t done, std::uint64_t total) {
+    if (!tty_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (done != total && now - last_ < std::chrono::milliseconds(200)) return;
+    last_ = now;
+    const double frac = total ? static_cast<double>(done) / static_cast<double>(total) : 1.0;
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    const double eta = frac > 0 ? elapsed * (1 - frac) / frac : 0;
+    const int width = 30;
+    std::string bar(static_cast<std::size_t>(frac * width), '#');
+    bar.resize(width, '.');
+    std::fprintf(stderr, "\r%s [%s] %3.0f%% tick %llu/%llu  %.0f s left ", label_.c_str(),
+                 bar.c_str(), frac * 100, static_cast<unsigned long long>(done),
+                 static_cast<unsigned long long>(total), eta);
+    if (done == total) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  std::string label_;
+  bool tty_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point last_{};
+};
+
+void print_scenario_error(const swarm::ScenarioError& e) {
+  std::cerr << "error: invalid scenario (" << e.issues().size() << " problem"
+            << (e.issues().size() == 1 ? "" : "s") << "):\n"
+            << e.what();
+}
+
+struct ScenarioArgs {
+  std::string path;
+  std::vector<std::string> sets;
+  std::optional<std::uint64_t> seed;
+  std::optional<double> duration_s;
+
+  void add_to(CLI::App* app) {
+    app->add_option("scenario", path, "Scenario file (YAML)")->required();
+    app->add_option("--set", sets, "Override a scenario value: key.path=value (repeatable)");
+    app->add_option("--seed", seed, "Run seed (same as --set seed=N)");
+    app->add_option("--duration", duration_s, "Simulated duration in seconds");
+  }
+  swarm::Scenario load() const {
+    std::vector<std::string> all = sets;
+    if (seed) all.push_back("seed=" + std::to_string(*seed));
+    if (duration_s) {
+      std::ostringstream ss;
+      ss.precision(17);
+      ss << "duration_s=" << *duration_s;
+      all.push_back(ss.str());
+    }
+    return swarm::load_scenario(path, all);
+  }
+};
+
+int cmd_run(const ScenarioArgs& args, std::string out, int threads, bool record) {
+  const swarm::Scenario sc = args.load();
+  if (out.empty()) {
+    out = "runs/" + fs::path(args.path).stem().string() + "-seed" + std::to_string(sc.seed);
+  }
+  swarm::RunOptions opt;
+  opt.out_dir = out;
+  opt.threads = threads;
+  opt.record = record;
+  ProgressBar bar(fs::path(args.path).stem().string());
+  opt.on_progress = [&](std::uint64_t d, std::uint64_t t) { bar.update(d, t); };
+  const nlohmann::json s = swarm::run_in_process(sc, opt);
+  std::printf("%s: %d robots, %.0f s simulated in %.2f s wall (%.0f robot-steps/s, %.1fx real time)\n",
+              out.c_str(), s["robots"].get<int>(), s["sim_time_s"].get<double>(),
+              s["wall_time_s"].get<double>(), s["robot_steps_per_s"].get<double>(),
+              s["real_time_factor"].get<double>());
+  std::printf("trajectory_hash %s; results in %s/summary.json\n",
+              s["trajectory_hash"].get<std::string>().c_str(), out.c_str());
+  return 0;
+}
+
+// Runs `argv` as a child process; returns its exit status and peak resident memory (KiB).
+int run_child(const std::vector<std::string>& argv, long& max_rss_kib) {
+  std::vector<char*> cargs;
+  for (const auto& a : argv) cargs.push_back(const_cast<char*>(a.c_str()));
+  cargs.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, cargs[0], nullptr, nullptr, cargs.data(), environ) != 0) return -1;
+  int status = 0;
+  rusage usage{};
+  if (wait4(pid, &status, 0, &usage) < 0) return -1;
+  max_rss_kib = usage.ru_maxrss;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::vector<int> parse_list(const std::string& text) {
+  std::vector<int> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) v.push_back(std::stoi(item));
+  return v;
+}
+
+int cmd_bench(const std::string& scenario, const std::string& robots, const std::string& threads,
+              double duration, int repeat, const std::string& json_out) {
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  const fs::path tmp = fs::temp_directory_path() / ("swarm-bench-" + std::to_string(getpid()));
+  std::printf("benchmark: %s, %.0f s simulated per run, median of %d\n", scenario.c_str(), duration,
+              repeat);
+  std::printf("%8s %8s %16s %12s %14s %16s\n", "robots", "threads", "robot_steps/s", "real_time_x",
+              "peak_rss_MiB", "rss_per_robot_KiB");
+  nlohmann::json rows = nlohmann::json::array();
+  for (int n : parse_list(robots)) {
+    for (int k : parse_list(threads)) {
+      std::vector<double> rates;
+      long rss = 0;
+      for (int i = 0; i < repeat; ++i) {
+        const fs::path out = tmp / (std::to_string(n) + "-" + std::to_string(k) + "-" + std::to_string(i));
+        long r = 0;
+        const int rc = run_child({self, "run", scenario, "--out", out.string(), "--threads",
+                                  std::to_string(k), "--set", "robots.count=" + std::to_string(n),
+                                  "--duration", std::to_string(duration)},
+                                 r);
+        if (rc != 0) {
+          std::fprintf(stderr, "bench: run of %d robots failed (exit %d)\n", n, rc);
+          return 1;
+        }
+        std::ifstream f(out / "summary.json");
+        const nlohmann::json s = nlohmann::json::parse(f);
+        rates.push_back(s["robot_steps_per_s"].get<double>());
+        rss = std::max(rss, r);
+      }
+      std::sort(rates.begin(), rates.end());
+      const double median = rates[rates.size() / 2];
+      const double rtf = median / n / 10.0;
+      std::printf("%8d %8d %16.0f %12.1f %14.1f %16.1f\n", n, k, median, rtf, rss / 1024.0,
+                  static_cast<double>(rss) / n);
+      std::fflush(stdout);
+      rows.push_back({{"robots", n}, {"threads", k}, {"robot_steps_per_s", median},
+                      {"real_time_factor", rtf}, {"peak_rss_mib", rss / 1024.0}});
+    }
+  }
+  fs::remove_all(tmp);
+  if (!json_out.empty()) std::ofstream(json_out) << rows.dump(2) << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"swarmsim: foraging robot swarm simulator"};
+  app.require_subcommand(1);
+
+  ScenarioArgs run_args;
+  std::string out;
+  int threads = 1;
+  bool record = false;
+  CLI::App* run = app.add_subcommand("run", "Run a scenario in process and write its run directory");
+  run_args.add_to(run);
+  run->add_option("--out", out, "Run directory (default runs/<scenario>-seed<N>)");
+  run->add_option("--threads", threads, "Threads (results do not depend on it)")
+      ->check(CLI::Range(1, 256));
+  run->add_flag("--record", record, "Also write recording.csv: every pose and state, every tick");
+
+  ScenarioArgs check_args;
+  CLI::App* check = app.add_subcommand("check", "Validate a scenario and print it resolved");
+  check_args.add_to(check);
+
+  std::string bench_scenario = "scenarios/bench/random_walk.yaml";
+  std::string bench_robots = "50,320,1000";
+  std::string bench_threads = "1,2";
+  double bench_duration = 60;
+  int bench_repeat = 3;
+  std::string bench_json;
+  CLI::App* bench = app.add_subcommand("bench", "Time the in-process runner (robot-steps/s, memory)");
+  bench->add_option("--scenario", bench_scenario, "Benchmark scenario")->capture_default_str();
+  bench->add_option("--robots", bench_robots, "Robot counts, comma-separated")->capture_default_str();
+  bench->add_option("--threads", bench_threads, "Thread counts, comma-separated")->capture_default_str();
+  bench->add_option("--duration", bench_duration, "Simulated seconds per run")->capture_default_str();
+  bench->add_option("--repeat", bench_repeat, "Runs per configuration (median reported)")
+      ->capture_default_str();
+  bench->add_option("--json", bench_json, "Also write the figures to this JSON file");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*run) return cmd_run(run_args, out, threads, record);
+    if (*check) {
+      std::cout << swarm::to_yaml(check_args.load());
+      return 0;
+    }
+    if (*bench) {
+      return cmd_bench(bench_scenario, bench_robots, bench_threads, bench_duration, bench_repeat,
+                       bench_json);
+    }
+  } catch (const swarm::ScenarioError& e) {
+    print_scenario_error(e);
+    return kExitScenarioError;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -9,6 +9,7 @@ add_library(swarm_world_server
   src/world.cpp
   src/simulation.cpp
   src/run_output.cpp
+  src/thread_pool.cpp
 )
 add_library(swarm::world_server ALIAS swarm_world_server)
 target_include_directories(swarm_world_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,0 +1,89 @@
+#include "swarm/world/simulation.h"
+
+#include <chrono>
+#include <stdexcept>
+
+#include "swarm/comm/comm_model.h"
+#include "swarm/control/controller.h"
+#include "swarm/world/run_output.h"
+#include "swarm/world/thread_pool.h"
+#include "swarm/world/world.h"
+
+namespace swarm {
+
+nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  World world(scenario);
+  const std::size_t n = world.robot_count();
+
+  std::vector<std::unique_ptr<Controller>> controllers(n);
+  for (std::size_t r = 0; r < n; ++r) {
+    controllers[r] = make_controller(scenario.controller.name);
+    if (!controllers[r]) throw std::runtime_error("unknown controller " + scenario.controller.name);
+    ControllerContext ctx;
+    ctx.robot_id = static_cast<RobotId>(r);
+    ctx.spec = scenario.robots.spec;
+    ctx.run_seed = scenario.seed;
+    ctx.dt_s = scenario.dt_s;
+    ctx.params = scenario.controller.params;
+    controllers[r]->init(ctx);
+  }
+
+  ThreadPool pool(std::max(1, options.threads));
+  RunRecorder recorder(scenario, options.out_dir, options.record);
+  std::vector<SensorFrame> frames(n);
+  std::vector<ActuatorCommand> commands(n);
+  std::vector<const ActuatorCommand*> command_ptrs(n);
+  for (std::size_t r = 0; r < n; ++r) command_ptrs[r] = &commands[r];
+  std::vector<std::string> states(n);
+  Deliveries deliveries;   // routed during tick t-1, folded into the frames of tick t
+  deliveries.inbox.resize(n);
+  Deliveries next;
+
+  auto collect_states = [&] {
+    for (std::size_t r = 0; r < n; ++r) states[r] = controllers[r]->state();
+  };
+  collect_states();
+  recorder.observe(world, CommStats{}, states);
+
+  const Tick total = scenario.ticks();
+  for (Tick t = 0; t < total; ++t) {
+    // 1-2. Sense and control, robots split over the threads.
+    pool.parallel_for(n, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t r = begin; r < end; ++r) {
+        world.sense(static_cast<RobotId>(r), frames[r]);
+        frames[r].messages = std::move(deliveries.inbox[r]);
+        commands[r] = controllers[r]->step(frames[r]);
+        commands[r].robot_id = static_cast<RobotId>(r);
+        commands[r].tick = t;
+      }
+    });
+    // 3. Route this tick's messages on the true poses of t, beside 4. actuation and physics.
+    std::vector<CommRobot> senders = world.comm_robots(command_ptrs);
+    pool.run_async([&] {
+      next = route_messages(scenario.comm, senders, world.occluding_walls(), scenario.seed, t);
+    });
+    world.apply(command_ptrs);
+    world.step();
+    pool.wait();
+    std::swap(deliveries, next);
+
+    collect_states();
+    recorder.observe(world, deliveries.stats, states);
+    if (options.on_progress) options.on_progress(t + 1, total);
+  }
+
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  nlohmann::json extra;
+  extra["threads"] = pool.size();
+  const ItemStats& items = world.item_stats();
+  extra["items_retrieved"] = items.retrieved;
+  extra["items_grabbed"] = items.grabbed;
+  std::map<std::string, int> state_counts;
+  for (const auto& s : states) ++state_counts[s];
+  extra["states_final"] = state_counts;
+  return recorder.finish(wall, extra);
+}
+
+}  // namespace swarm

@@ -31,8 +31,38 @@ constexpr std::uint64_t stream_seed(std::uint64_t run_seed, std::uint64_t robot_
                extra);
 }
 
-/// The generator used for every random draw in swarmsim.
-using Rng = std::mt19937_64;
+/// The generator used for every random draw in swarmsim: xoshiro256** (Blackman & Vigna),
+/// seeded through SplitMix64. Cheap to seed (the comm model seeds one stream per receiver and
+/// tick) and a standard UniformRandomBitGenerator, so std distributions accept it.
+class Rng {
+ public:
+  using result_type = std::uint64_t;
+  /// A stream from a 64-bit seed (use stream_seed()).
+  explicit Rng(std::uint64_t seed = 0) {
+    for (auto& word : s_) {
+      seed += 0x9e3779b97f4a7c15ULL;
+      word = mix64(seed);
+    }
+  }
+  static constexpr result_type min() { return 0; }
+  static constexpr result_type max() { return ~result_type{0}; }
+  /// Next 64 random bits.
+  result_type operator()() {
+    const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
+    const std::uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = rotl(s_[3], 45);
+    return result;
+  }
+
+ private:
+  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  std::uint64_t s_[4];
+};
 
 /// Uniform double in [0, 1) from `rng`, identical on every platform (53 random bits).
 inline double uniform01(Rng& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }

@@ -1,0 +1,111 @@
+#pragma once
+// The world core: Box2D bodies, painted areas, items, sensor models and actuators.
+// Plain C++ of plain data; the in-process runner and the DDS world server both drive it.
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "swarm/comm/comm_model.h"
+#include "swarm/robot/random.h"
+#include "swarm/robot/types.h"
+#include "swarm/world/scenario.h"
+
+namespace swarm {
+
+/// One item of an item source.
+struct Item {
+  Vec2 position;                ///< world frame, m (the carrier's position while carried)
+  int source = 0;               ///< index of the source it belongs to
+  bool carried = false;         ///< held by a robot's gripper
+  RobotId carrier = 0;          ///< who holds it, when carried
+};
+
+/// Counts of what happened to items since the start of the run.
+struct ItemStats {
+  std::vector<std::uint64_t> retrieved;  ///< items dropped in the nest, per source
+  std::vector<std::uint64_t> grabbed;    ///< items picked up, per source
+  std::vector<std::uint64_t> spawned;    ///< items created (start and regeneration), per source
+};
+
+/// The simulated world of one run.
+class World {
+ public:
+  /// Builds the world of `scenario`: walls, areas, robots at their start poses, items.
+  explicit World(const Scenario& scenario);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  /// The scenario this world was built from.
+  const Scenario& scenario() const { return scenario_; }
+  /// Number of robots.
+  std::size_t robot_count() const { return poses_.size(); }
+  /// Current tick (0 at start; step() advances it).
+  Tick tick() const { return tick_; }
+  /// True poses of every robot at the current tick, by robot id, world frame.
+  const std::vector<Pose>& poses() const { return poses_; }
+  /// Every item present (on the ground or carried), in creation order.
+  const std::vector<Item>& items() const { return items_; }
+  /// Item counts per source.
+  const ItemStats& item_stats() const { return item_stats_; }
+  /// Ground colour at a world point (nest black, painted source grey, else white).
+  GroundColour ground_at(const Vec2& p) const;
+  /// Index of the item robot r carries, or -1.
+  int carried_item(RobotId r) const { return carrying_[r]; }
+
+  /// Fills robot r's sensor frame for the current tick (everything but messages). Thread-safe
+  /// for concurrent calls with different frames; must not overlap apply()/step().
+  void sense(RobotId r, SensorFrame& frame) const;
+
+  /// Applies the commands of the current tick: wheel speeds (clamped, with noise), gripper.
+  /// `commands[r]` is robot r's; a robot without a command (nullptr) stops.
+  void apply(const std::vector<const ActuatorCommand*>& commands);
+  /// Steps physics by one tick (all substeps) and regenerates items; tick() + 1.
+  void step();
+
+  /// The comm model's view of the current tick: poses, bodies, ranges and broadcasts.
+  std::vector<CommRobot> comm_robots(const std::vector<const ActuatorCommand*>& commands) const;
+  /// Wall segments that can block line of sight (none for a convex arena with robots inside).
+  const std::vector<WallSegment>& occluding_walls() const { return occluding_walls_; }
+
+ private:
+  struct Physics;
+  void build_grids();
+  Vec2 draw_item_position(int source, Rng& rng) const;
+  bool spawn_item(int source, Rng& rng);
+  void remove_item(int index);
+
+  Scenario scenario_;
+  std::unique_ptr<Physics> physics_;
+  Tick tick_ = 0;
+  std::vector<Pose> poses_;
+  std::vector<std::pair<double, double>> applied_mps_;    // left, right after noise
+  std::vector<std::pair<double, double>> commanded_mps_;  // left, right as commanded (clamped)
+  std::vector<Rng> wheel_rngs_;
+  Rng item_rng_;
+  std::vector<Item> items_;
+  std::vector<int> carrying_;  // per robot: item index or -1
+  ItemStats item_stats_;
+  std::vector<WallSegment> walls_;           // physical wall segments
+  std::vector<WallSegment> occluding_walls_;
+
+  // Hashed uniform grids over robots and ground items, rebuilt each tick for neighbour queries;
+  // unbounded (open plane) and linear in memory.
+  struct Grid {
+    double cell = 1.0;
+    std::vector<std::int64_t> keys;         // cell key per point
+    std::vector<int> index;                 // point indices sorted by (cell, index)
+    std::vector<std::int64_t> sorted_keys;  // keys in `index` order
+    void build(const std::vector<Vec2>& points, double cell_size);
+    template <typename F>
+    void for_each_near(const Vec2& p, double radius, F&& f) const;
+  };
+  std::vector<Vec2> robot_points_;
+  std::vector<Vec2> item_points_;
+  std::vector<int> item_point_ids_;  // item_points_[k] is items_[item_point_ids_[k]]
+  Grid robot_grid_;
+  Grid item_grid_;
+};
+
+}  // namespace swarm
