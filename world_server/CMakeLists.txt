@@ -13,6 +13,8 @@ add_library(swarm_world_server
 )
 add_library(swarm::world_server ALIAS swarm_world_server)
 target_include_directories(swarm_world_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# Compiled into every executable that links the world core (see the file for why).
+target_sources(swarm_world_server INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src/box2d_timer.cpp)
 target_link_libraries(swarm_world_server
   PUBLIC swarm::robot_agent swarm::comm_model Threads::Threads
   PRIVATE box2d::box2d yaml-cpp spdlog::spdlog swarm_warnings)

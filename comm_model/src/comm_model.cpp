@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "swarm/comm/spatial_grid.h"
 #include "swarm/robot/geometry.h"
 #include "swarm/robot/random.h"
 
@@ -31,85 +32,9 @@ std::string to_string(CollisionModel model) {
 
 namespace {
 
-// Uniform grid over the robots' positions, stored as a counting sort of robot indices by cell.
-class RobotGrid {
- public:
-  // Rebuilds the grid over `robots` with cells at least `min_cell_m` wide; robots with a
-  // non-finite position are left out.
-  void build(const std::vector<CommRobot>& robots, double min_cell_m) {
-    const std::size_t n = robots.size();
-    min_x_ = min_y_ = INFINITY;
-    double max_x = -INFINITY, max_y = -INFINITY;
-    for (const CommRobot& r : robots) {
-      if (!is_finite(r)) continue;
-      min_x_ = std::min(min_x_, r.pose.x_m);
-      min_y_ = std::min(min_y_, r.pose.y_m);
-      max_x = std::max(max_x, r.pose.x_m);
-      max_y = std::max(max_y, r.pose.y_m);
-    }
-    if (!(max_x >= min_x_)) min_x_ = min_y_ = max_x = max_y = 0.0;  // no finite robot
-    // Cap the cell count so that a few far-away robots cannot blow up memory.
-    const double max_cells = 4.0 * static_cast<double>(n) + 64.0;
-    cell_m_ = std::max(min_cell_m, 1e-6);
-    while ((std::floor((max_x - min_x_) / cell_m_) + 1) *
-               (std::floor((max_y - min_y_) / cell_m_) + 1) >
-           max_cells) {
-      cell_m_ *= 2.0;
-    }
-    nx_ = static_cast<int>(std::floor((max_x - min_x_) / cell_m_)) + 1;
-    ny_ = static_cast<int>(std::floor((max_y - min_y_) / cell_m_)) + 1;
-
-    cell_of_.assign(n, -1);
-    start_.assign(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_) + 1, 0);
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!is_finite(robots[i])) continue;
-      const int c = cell_index(cell_x(robots[i].pose.x_m), cell_y(robots[i].pose.y_m));
-      cell_of_[i] = c;
-      ++start_[static_cast<std::size_t>(c) + 1];
-    }
-    for (std::size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
-    members_.resize(static_cast<std::size_t>(start_.back()));
-    fill_.assign(start_.begin(), start_.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) {
-      if (cell_of_[i] < 0) continue;
-      members_[static_cast<std::size_t>(fill_[static_cast<std::size_t>(cell_of_[i])]++)] =
-          static_cast<int>(i);
-    }
-  }
-
-  // Calls f(robot index) for every robot in the cells overlapping [x0, x1] x [y0, y1].
-  template <typename F>
-  void for_each_in_box(double x0, double y0, double x1, double y1, F&& f) const {
-    const int cx0 = cell_x(x0), cx1 = cell_x(x1), cy0 = cell_y(y0), cy1 = cell_y(y1);
-    for (int cy = cy0; cy <= cy1; ++cy) {
-      for (int cx = cx0; cx <= cx1; ++cx) {
-        const std::size_t c = static_cast<std::size_t>(cell_index(cx, cy));
-        for (int k = start_[c]; k < start_[c + 1]; ++k) f(members_[static_cast<std::size_t>(k)]);
-      }
-    }
-  }
-
-  static bool is_finite(const CommRobot& r) {
-    return std::isfinite(r.pose.x_m) && std::isfinite(r.pose.y_m) &&
-           std::isfinite(r.pose.theta_rad);
-  }
-
- private:
-  int clamp_cell(double v, int n) const {
-    if (!(v > 0.0)) return 0;  // also catches NaN
-    return v >= n - 1 ? n - 1 : static_cast<int>(v);
-  }
-  int cell_x(double x) const { return clamp_cell(std::floor((x - min_x_) / cell_m_), nx_); }
-  int cell_y(double y) const { return clamp_cell(std::floor((y - min_y_) / cell_m_), ny_); }
-  int cell_index(int cx, int cy) const { return cy * nx_ + cx; }
-
-  double min_x_ = 0.0, min_y_ = 0.0, cell_m_ = 1.0;
-  int nx_ = 1, ny_ = 1;
-  std::vector<int> cell_of_;  // per robot index, -1 when left out
-  std::vector<int> start_;    // per cell, first slot in members_ (plus one past the end)
-  std::vector<int> fill_;     // build cursor per cell
-  std::vector<int> members_;  // robot indices sorted by cell
-};
+bool is_finite(const CommRobot& r) {
+  return std::isfinite(r.pose.x_m) && std::isfinite(r.pose.y_m) && std::isfinite(r.pose.theta_rad);
+}
 
 // A sender in range of a receiver, before line of sight is checked.
 struct Candidate {
@@ -121,7 +46,8 @@ struct Candidate {
 
 // Per-call scratch kept between calls (per thread) to avoid heap churn.
 struct Scratch {
-  RobotGrid grid;
+  SpatialGrid grid;
+  std::vector<Vec2> points;  // robot positions, NaN for a robot left out
   std::vector<char> valid_sender;  // per robot index
   std::vector<Candidate> candidates;
   std::vector<int> pick;       // index permutation for the capacity model
@@ -156,7 +82,7 @@ bool wall_between(const std::vector<WallSegment>& walls, const Vec2& a, const Ve
 }
 
 // The segment between the centres of robots s and r crosses the disc of a robot other than both.
-bool body_between(const std::vector<CommRobot>& robots, const RobotGrid& grid, double max_radius_m,
+bool body_between(const std::vector<CommRobot>& robots, const SpatialGrid& grid, double max_radius_m,
                   int s, int r) {
   const CommRobot& rs = robots[static_cast<std::size_t>(s)];
   const CommRobot& rr = robots[static_cast<std::size_t>(r)];
@@ -216,7 +142,7 @@ Deliveries route_messages(const CommParams& params, const std::vector<CommRobot>
   double max_range_m = 0.0, max_radius_m = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const CommRobot& r = robots[i];
-    if (!RobotGrid::is_finite(r)) continue;
+    if (!is_finite(r)) continue;
     max_radius_m = std::max(max_radius_m, r.radius_m);
     if (!r.sends) continue;
     if (r.message.size() > static_cast<std::size_t>(std::max(r.payload_bytes, 0))) {
@@ -233,8 +159,13 @@ Deliveries route_messages(const CommParams& params, const std::vector<CommRobot>
 
   // Cells slightly wider than the longest range: every sender in range of a receiver lies in the
   // receiver's cell or one of its eight neighbours.
-  scratch.grid.build(robots, max_range_m * (1.0 + 1e-9) + 1e-9);
-  const RobotGrid& grid = scratch.grid;
+  scratch.points.resize(robots.size());
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    scratch.points[i] = is_finite(robots[i]) ? Vec2(robots[i].pose.x_m, robots[i].pose.y_m)
+                                             : Vec2(NAN, NAN);
+  }
+  scratch.grid.build(scratch.points, max_range_m * (1.0 + 1e-9) + 1e-9);
+  const SpatialGrid& grid = scratch.grid;
   const bool check_walls = params.occlusion && !walls.empty();
   const double drop_p = params.drop_probability;
   const std::size_t capacity = static_cast<std::size_t>(std::max(params.capacity, 0));
@@ -242,7 +173,7 @@ Deliveries route_messages(const CommParams& params, const std::vector<CommRobot>
   std::vector<Candidate>& candidates = scratch.candidates;
   for (std::size_t ri = 0; ri < n; ++ri) {
     const CommRobot& receiver = robots[ri];
-    if (!RobotGrid::is_finite(receiver)) continue;
+    if (!is_finite(receiver)) continue;
     const int r = static_cast<int>(ri);
 
     // Senders in range, by the sender's range.

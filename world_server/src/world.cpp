@@ -40,8 +40,10 @@ double ray_segment(const Vec2& o, const Vec2& d, const Vec2& a, const Vec2& b, d
   return t;
 }
 
-std::int64_t cell_key(int ix, int iy) {
-  return (static_cast<std::int64_t>(ix) << 32) ^ static_cast<std::uint32_t>(iy);
+// Per-thread scratch list for sense(), so concurrent calls allocate nothing per tick.
+std::vector<int>& close_scratch() {
+  thread_local std::vector<int> v;
+  return v;
 }
 
 }  // namespace
@@ -51,39 +53,6 @@ struct World::Physics {
   std::vector<b2Body*> robots;
   std::vector<b2Body*> items;  // parallel to items_; nullptr while carried
 };
-
-void World::Grid::build(const std::vector<Vec2>& points, double cell_size) {
-  cell = cell_size;
-  keys.resize(points.size());
-  index.resize(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    index[i] = static_cast<int>(i);
-    keys[i] = cell_key(static_cast<int>(std::floor(points[i].x() / cell)),
-                       static_cast<int>(std::floor(points[i].y() / cell)));
-  }
-  std::sort(index.begin(), index.end(), [&](int a, int b) {
-    return keys[a] != keys[b] ? keys[a] < keys[b] : a < b;
-  });
-  sorted_keys.resize(points.size());
-  for (std::size_t i = 0; i < index.size(); ++i) sorted_keys[i] = keys[index[i]];
-}
-
-template <typename F>
-void World::Grid::for_each_near(const Vec2& p, double radius, F&& f) const {
-  const int x0 = static_cast<int>(std::floor((p.x() - radius) / cell));
-  const int x1 = static_cast<int>(std::floor((p.x() + radius) / cell));
-  const int y0 = static_cast<int>(std::floor((p.y() - radius) / cell));
-  const int y1 = static_cast<int>(std::floor((p.y() + radius) / cell));
-  for (int ix = x0; ix <= x1; ++ix) {
-    for (int iy = y0; iy <= y1; ++iy) {
-      const std::int64_t k = cell_key(ix, iy);
-      auto lo = std::lower_bound(sorted_keys.begin(), sorted_keys.end(), k);
-      for (auto it = lo; it != sorted_keys.end() && *it == k; ++it) {
-        f(index[it - sorted_keys.begin()]);
-      }
-    }
-  }
-}
 
 World::World(const Scenario& scenario)
     : scenario_(scenario),
@@ -173,6 +142,10 @@ World::World(const Scenario& scenario)
     poses_[i] = Pose{pos.x, pos.y, wrap_angle(body->GetAngle())};
     wheel_rngs_.emplace_back(stream_seed(scenario_.seed, i, RandomPurpose::kWheelNoise));
   }
+  for (int i = 0; i < spec.proximity_count; ++i) {
+    const double a = 2.0 * kPi * i / spec.proximity_count;
+    sensor_dirs_.emplace_back(std::cos(a), std::sin(a));
+  }
   applied_mps_.assign(n, {0.0, 0.0});
   commanded_mps_.assign(n, {0.0, 0.0});
   carrying_.assign(n, -1);
@@ -184,10 +157,12 @@ World::World(const Scenario& scenario)
   for (std::size_t s = 0; s < ns; ++s) {
     const SourceConfig& src = scenario_.sources[s];
     if (src.type != "items") continue;
+    max_item_radius_m_ = std::max(max_item_radius_m_, src.item_radius_m);
     const int initial = src.initial_items < 0 ? src.max_items : src.initial_items;
     for (int k = 0; k < initial; ++k) spawn_item(static_cast<int>(s), item_rng_);
   }
-  build_grids();
+  build_robot_grid();
+  build_item_grid();
 }
 
 World::~World() = default;
@@ -249,14 +224,20 @@ void World::remove_item(int index) {
   physics_->items.pop_back();
 }
 
-void World::build_grids() {
+double World::grid_cell_m() const {
+  const RobotSpec& s = scenario_.robots.spec;
+  return std::max({s.rab_range_m, s.camera_range_m, 2 * s.radius_m + s.proximity_range_m, 0.1});
+}
+
+void World::build_robot_grid() {
   robot_points_.resize(poses_.size());
   for (std::size_t i = 0; i < poses_.size(); ++i) {
     robot_points_[i] = Vec2(poses_[i].x_m, poses_[i].y_m);
   }
-  const RobotSpec& s = scenario_.robots.spec;
-  const double cell = std::max({s.rab_range_m, s.camera_range_m, 2 * s.radius_m + s.proximity_range_m, 0.1});
-  robot_grid_.build(robot_points_, cell);
+  robot_grid_.build(robot_points_, grid_cell_m());
+}
+
+void World::build_item_grid() {
   item_points_.clear();
   item_point_ids_.clear();
   for (std::size_t i = 0; i < items_.size(); ++i) {
@@ -264,7 +245,7 @@ void World::build_grids() {
     item_points_.push_back(items_[i].position);
     item_point_ids_.push_back(static_cast<int>(i));
   }
-  item_grid_.build(item_points_, cell);
+  item_grid_.build(item_points_, grid_cell_m());
 }
 
 void World::sense(RobotId r, SensorFrame& f) const {
@@ -279,73 +260,75 @@ void World::sense(RobotId r, SensorFrame& f) const {
   f.odometry_right_m = commanded_mps_[r].second * scenario_.dt_s;
   f.messages.clear();
 
-  // Proximity ring: rays from the body surface, each reporting the nearest hit.
-  const int np = s.proximity_count;
-  f.proximity.resize(np);
-  for (int i = 0; i < np; ++i) {
-    f.proximity[i] = ProximityReading{2.0 * kPi * i / np, false, s.proximity_range_m};
-  }
-  auto hit = [&](int i, double t) {
-    if (t >= 0 && (!f.proximity[i].detected || t < f.proximity[i].distance_m)) {
-      f.proximity[i].detected = true;
-      f.proximity[i].distance_m = t;
-    }
-  };
-  auto sensor_ray = [&](int i, Vec2& origin, Vec2& dir) {
-    const double a = pose.theta_rad + f.proximity[i].angle_rad;
-    dir = Vec2(std::cos(a), std::sin(a));
-    origin = c + s.radius_m * dir;
-  };
-  const double reach = s.radius_m + s.proximity_range_m;
-  if (np > 0) {
-    robot_grid_.for_each_near(c, reach + s.radius_m, [&](int j) {
-      if (j == static_cast<int>(r)) return;
-      if ((robot_points_[j] - c).norm() > reach + s.radius_m) return;
-      for (int i = 0; i < np; ++i) {
-        Vec2 o, d;
-        sensor_ray(i, o, d);
-        hit(i, ray_circle(o, d, robot_points_[j], s.radius_m, s.proximity_range_m));
-      }
-    });
-    item_grid_.for_each_near(c, reach + 0.2, [&](int k) {
-      const Item& item = items_[item_point_ids_[k]];
-      const double ir = scenario_.sources[item.source].item_radius_m;
-      if ((item.position - c).norm() > reach + ir) return;
-      for (int i = 0; i < np; ++i) {
-        Vec2 o, d;
-        sensor_ray(i, o, d);
-        hit(i, ray_circle(o, d, item.position, ir, s.proximity_range_m));
-      }
-    });
-    if (!walls_.empty() && c.norm() + reach > scenario_.arena.radius_m * 0.95 - 0.05) {
-      for (const WallSegment& w : walls_) {
-        if (point_segment_distance(c, w.a, w.b) > reach) continue;
-        for (int i = 0; i < np; ++i) {
-          Vec2 o, d;
-          sensor_ray(i, o, d);
-          hit(i, ray_segment(o, d, w.a, w.b, s.proximity_range_m));
-        }
-      }
-    }
-  }
-
-  // Range-and-bearing neighbours within sensing range, by id.
+  // One grid query serves range-and-bearing and the proximity ring (the smaller radius).
+  const double reach = s.radius_m + s.proximity_range_m;  // sensor reach from the centre
+  const double near_robot = reach + s.radius_m;           // a body this close may be hit
   f.neighbours.clear();
-  robot_grid_.for_each_near(c, s.rab_range_m, [&](int j) {
+  std::vector<int>& close = close_scratch();
+  close.clear();
+  robot_grid_.for_each_near(c, std::max(s.rab_range_m, near_robot), [&](int j) {
     if (j == static_cast<int>(r)) return;
-    double range, bearing;
-    range_bearing(pose, robot_points_[j].x(), robot_points_[j].y(), range, bearing);
+    const Vec2 d = robot_points_[j] - c;
+    const double range = d.norm();
+    if (range <= near_robot) close.push_back(j);
     if (range <= s.rab_range_m) {
-      f.neighbours.push_back(NeighbourReading{static_cast<RobotId>(j), range, bearing});
+      f.neighbours.push_back(NeighbourReading{
+          static_cast<RobotId>(j), range, wrap_angle(std::atan2(d.y(), d.x()) - pose.theta_rad)});
     }
   });
   std::sort(f.neighbours.begin(), f.neighbours.end(),
             [](const NeighbourReading& a, const NeighbourReading& b) { return a.id < b.id; });
 
+  // Proximity ring: rays from the body surface, each reporting the nearest hit.
+  const int np = s.proximity_count;
+  f.proximity.resize(np);
+  const double cos_t = std::cos(pose.theta_rad), sin_t = std::sin(pose.theta_rad);
+  auto ray = [&](int i) {  // sensor i's direction in the world frame
+    const Vec2& u = sensor_dirs_[i];
+    return Vec2(cos_t * u.x() - sin_t * u.y(), sin_t * u.x() + cos_t * u.y());
+  };
+  for (int i = 0; i < np; ++i) {
+    f.proximity[i] = ProximityReading{2.0 * kPi * i / np, false, s.proximity_range_m};
+  }
+  auto cast = [&](auto&& distance_along) {
+    for (int i = 0; i < np; ++i) {
+      const Vec2 d = ray(i);
+      const double t = distance_along(c + s.radius_m * d, d);
+      if (t >= 0 && (!f.proximity[i].detected || t < f.proximity[i].distance_m)) {
+        f.proximity[i].detected = true;
+        f.proximity[i].distance_m = t;
+      }
+    }
+  };
+  if (np > 0) {
+    for (int j : close) {
+      cast([&](const Vec2& o, const Vec2& d) {
+        return ray_circle(o, d, robot_points_[j], s.radius_m, s.proximity_range_m);
+      });
+    }
+    item_grid_.for_each_near(c, reach + max_item_radius_m_, [&](int k) {
+      const Item& item = items_[item_point_ids_[k]];
+      const double ir = scenario_.sources[item.source].item_radius_m;
+      if ((item.position - c).norm() > reach + ir) return;
+      cast([&](const Vec2& o, const Vec2& d) {
+        return ray_circle(o, d, item.position, ir, s.proximity_range_m);
+      });
+    });
+    if (!walls_.empty() && c.norm() + reach > scenario_.arena.radius_m * 0.95 - 0.05) {
+      for (const WallSegment& w : walls_) {
+        if (point_segment_distance(c, w.a, w.b) > reach) continue;
+        cast([&](const Vec2& o, const Vec2& d) {
+          return ray_segment(o, d, w.a, w.b, s.proximity_range_m);
+        });
+      }
+    }
+  }
+
   // Camera blobs: items on the ground within camera range, in item order.
   f.blobs.clear();
   if (s.camera_range_m > 0) {
-    std::vector<int> seen;
+    thread_local std::vector<int> seen;
+    seen.clear();
     item_grid_.for_each_near(c, s.camera_range_m, [&](int k) { seen.push_back(k); });
     std::sort(seen.begin(), seen.end());
     for (int k : seen) {
@@ -360,6 +343,8 @@ void World::sense(RobotId r, SensorFrame& f) const {
 void World::apply(const std::vector<const ActuatorCommand*>& commands) {
   const RobotSpec& s = scenario_.robots.spec;
   const double vmax = s.max_speed_mps;
+  bool items_changed = false;
+  std::vector<int> retrieved;  // items dropped in the nest, removed after the loop
   for (std::size_t r = 0; r < poses_.size(); ++r) {
     const ActuatorCommand* cmd = r < commands.size() ? commands[r] : nullptr;
     double left = 0.0, right = 0.0;
@@ -380,7 +365,7 @@ void World::apply(const std::vector<const ActuatorCommand*>& commands) {
     if (cmd->gripper == GripperAction::kGrab && carrying_[r] < 0) {
       int best = -1;
       double best_d = 0;
-      item_grid_.for_each_near(c, s.radius_m + 0.2 + kGrabMargin_m, [&](int k) {
+      item_grid_.for_each_near(c, s.radius_m + max_item_radius_m_ + kGrabMargin_m, [&](int k) {
         const int id = item_point_ids_[k];
         const Item& item = items_[id];
         if (item.carried) return;  // taken earlier this tick
@@ -398,15 +383,17 @@ void World::apply(const std::vector<const ActuatorCommand*>& commands) {
         physics_->world.DestroyBody(physics_->items[best]);
         physics_->items[best] = nullptr;
         carrying_[r] = best;
+        items_changed = true;
         ++item_stats_.grabbed[item.source];
         if (scenario_.sources[item.source].infinite) spawn_item(item.source, item_rng_);
       }
     } else if (cmd->gripper == GripperAction::kDrop && carrying_[r] >= 0) {
       const int id = carrying_[r];
       carrying_[r] = -1;
+      items_changed = true;
       if (ground_at(c) == GroundColour::kBlack) {
         ++item_stats_.retrieved[items_[id].source];
-        remove_item(id);
+        retrieved.push_back(id);
       } else {
         Item& item = items_[id];
         const double ir = scenario_.sources[item.source].item_radius_m;
@@ -424,26 +411,35 @@ void World::apply(const std::vector<const ActuatorCommand*>& commands) {
       }
     }
   }
-  // Grabs and drops changed what lies on the ground.
-  build_grids();
+  // Removing swaps the last item into the hole: highest index first keeps the others valid.
+  std::sort(retrieved.rbegin(), retrieved.rend());
+  for (int id : retrieved) remove_item(id);
+  if (items_changed) build_item_grid();
 }
 
 void World::step() {
   const RobotSpec& s = scenario_.robots.spec;
   const int sub = scenario_.physics.substeps;
   const float h = static_cast<float>(scenario_.dt_s / sub);
+  // Per robot and tick: forward speed, turn rate, and the rotation by half a sub-step's turn.
+  // Each sub-step drives along the chord of its arc (mid-step heading), so turns follow the
+  // differential-drive law closely at any sub-step count.
+  const std::size_t n = physics_->robots.size();
+  drive_.resize(n);
+  for (std::size_t r = 0; r < n; ++r) {
+    const auto [left, right] = applied_mps_[r];
+    const double w = (right - left) / s.wheel_base_m;
+    drive_[r] = Drive{0.5 * (left + right), w, std::cos(0.5 * w * h), std::sin(0.5 * w * h)};
+  }
   for (int k = 0; k < sub; ++k) {
-    for (std::size_t r = 0; r < physics_->robots.size(); ++r) {
+    for (std::size_t r = 0; r < n; ++r) {
       b2Body* body = physics_->robots[r];
-      const auto [left, right] = applied_mps_[r];
-      const double v = 0.5 * (left + right);
-      const double w = (right - left) / s.wheel_base_m;
-      // Drive along the chord of this sub-step's arc (mid-step heading) so turns follow the
-      // differential-drive law closely at any sub-step count.
-      const double a = body->GetAngle() + 0.5 * w * h;
-      body->SetLinearVelocity(b2Vec2(static_cast<float>(v * std::cos(a)),
-                                     static_cast<float>(v * std::sin(a))));
-      body->SetAngularVelocity(static_cast<float>(w));
+      const Drive& d = drive_[r];
+      const b2Rot& q = body->GetTransform().q;  // cos and sin of the body angle
+      const double c = q.c * d.cos_half - q.s * d.sin_half;
+      const double sn = q.s * d.cos_half + q.c * d.sin_half;
+      body->SetLinearVelocity(b2Vec2(static_cast<float>(d.v * c), static_cast<float>(d.v * sn)));
+      body->SetAngularVelocity(static_cast<float>(d.w));
     }
     physics_->world.Step(h, scenario_.physics.velocity_iterations,
                          scenario_.physics.position_iterations);
@@ -468,7 +464,8 @@ void World::step() {
       }
     }
   }
-  build_grids();
+  build_robot_grid();
+  build_item_grid();
 }
 
 std::vector<CommRobot> World::comm_robots(

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "swarm/comm/comm_model.h"
+#include "swarm/comm/spatial_grid.h"
 #include "swarm/robot/random.h"
 #include "swarm/robot/types.h"
 #include "swarm/world/scenario.h"
@@ -71,7 +72,9 @@ class World {
 
  private:
   struct Physics;
-  void build_grids();
+  double grid_cell_m() const;
+  void build_robot_grid();
+  void build_item_grid();
   Vec2 draw_item_position(int source, Rng& rng) const;
   bool spawn_item(int source, Rng& rng);
   void remove_item(int index);
@@ -82,6 +85,10 @@ class World {
   std::vector<Pose> poses_;
   std::vector<std::pair<double, double>> applied_mps_;    // left, right after noise
   std::vector<std::pair<double, double>> commanded_mps_;  // left, right as commanded (clamped)
+  struct Drive {
+    double v, w, cos_half, sin_half;  // m/s, rad/s, rotation by half a sub-step's turn
+  };
+  std::vector<Drive> drive_;  // per robot, for the sub-steps of one tick
   std::vector<Rng> wheel_rngs_;
   Rng item_rng_;
   std::vector<Item> items_;
@@ -90,22 +97,14 @@ class World {
   std::vector<WallSegment> walls_;           // physical wall segments
   std::vector<WallSegment> occluding_walls_;
 
-  // Hashed uniform grids over robots and ground items, rebuilt each tick for neighbour queries;
-  // unbounded (open plane) and linear in memory.
-  struct Grid {
-    double cell = 1.0;
-    std::vector<std::int64_t> keys;         // cell key per point
-    std::vector<int> index;                 // point indices sorted by (cell, index)
-    std::vector<std::int64_t> sorted_keys;  // keys in `index` order
-    void build(const std::vector<Vec2>& points, double cell_size);
-    template <typename F>
-    void for_each_near(const Vec2& p, double radius, F&& f) const;
-  };
+  // Grids over robots and ground items, rebuilt each tick for neighbour queries.
   std::vector<Vec2> robot_points_;
   std::vector<Vec2> item_points_;
   std::vector<int> item_point_ids_;  // item_points_[k] is items_[item_point_ids_[k]]
-  Grid robot_grid_;
-  Grid item_grid_;
+  SpatialGrid robot_grid_;
+  SpatialGrid item_grid_;
+  std::vector<Vec2> sensor_dirs_;
+  double max_item_radius_m_ = 0.0;  // proximity sensor directions, robot frame
 };
 
 }  // namespace swarm
