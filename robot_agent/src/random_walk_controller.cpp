@@ -1,6 +1,7 @@
 #include "swarm/control/random_walk_controller.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "swarm/robot/geometry.h"
@@ -57,8 +58,13 @@ void RandomWalkController::init(const ControllerContext& context) {
 
 ActuatorCommand RandomWalkController::step(const SensorFrame& frame) {
   if (context_.spec.wheel_base_m > 0.0) {
-    heading_rad_ = wrap_angle(heading_rad_ + (frame.odometry_right_m - frame.odometry_left_m) /
-                                                 context_.spec.wheel_base_m);
+    const double dtheta =
+        (frame.odometry_right_m - frame.odometry_left_m) / context_.spec.wheel_base_m;
+    const double mid = heading_rad_ + 0.5 * dtheta;
+    const double ds = 0.5 * (frame.odometry_left_m + frame.odometry_right_m);
+    x_m_ += ds * std::cos(mid);
+    y_m_ += ds * std::sin(mid);
+    heading_rad_ = wrap_angle(heading_rad_ + dtheta);
   }
 
   const Vec2 goal = walk_.step(rng_, heading_rad_);
@@ -84,10 +90,19 @@ ActuatorCommand RandomWalkController::step(const SensorFrame& frame) {
   return command;
 }
 
+Telemetry RandomWalkController::telemetry() const {
+  Telemetry t;
+  t.state = "explore";
+  t.has_odometry = true;
+  t.odometry_pose = Pose{x_m_, y_m_, heading_rad_};
+  return t;
+}
+
 void RandomWalkController::reset() {
   rng_ = Rng(stream_seed(context_.run_seed, context_.robot_id, RandomPurpose::kController));
   walk_.reset();
   heading_rad_ = 0.0;
+  x_m_ = y_m_ = 0.0;
   steps_taken_ = 0;
 }
 

@@ -66,7 +66,7 @@ RunRecorder::RunRecorder(const Scenario& scenario, std::string out_dir, bool rec
 }
 
 void RunRecorder::observe(const World& world, const CommStats& comm,
-                          const std::vector<std::string>& states) {
+                          const std::vector<Telemetry>& telemetry) {
   const std::vector<Pose>& poses = world.poses();
   hash_.add(poses);
   if (!last_poses_.empty()) {
@@ -97,7 +97,7 @@ void RunRecorder::observe(const World& world, const CommStats& comm,
       std::snprintf(line, sizeof line, "%llu,%.1f,%zu,%.6f,%.6f,%.6f,",
                     static_cast<unsigned long long>(t), static_cast<double>(t) * scenario_.dt_s, i,
                     poses[i].x_m, poses[i].y_m, poses[i].theta_rad);
-      recording_ << line << (i < states.size() ? states[i] : "") << ','
+      recording_ << line << (i < telemetry.size() ? telemetry[i].state : "") << ','
                  << (world.carried_item(static_cast<RobotId>(i)) >= 0 ? 1 : 0) << '\n';
     }
   }

@@ -11,6 +11,25 @@
 
 namespace swarm {
 
+ControllerContext controller_context(const Scenario& scenario, RobotId id) {
+  ControllerContext ctx;
+  ctx.robot_id = id;
+  ctx.spec = scenario.robots.spec;
+  ctx.run_seed = scenario.seed;
+  ctx.dt_s = scenario.dt_s;
+  ctx.params = scenario.controller.params;
+  ctx.true_nest = scenario.nest.center;
+  for (const SourceConfig& s : scenario.sources) ctx.true_sources.push_back(s.center);
+  return ctx;
+}
+
+bool needs_true_pose(const Scenario& scenario) {
+  auto probe = make_controller(scenario.controller.name);
+  if (!probe) return false;
+  probe->init(controller_context(scenario, 0));
+  return probe->needs_true_pose();
+}
+
 nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   World world(scenario);
@@ -20,13 +39,7 @@ nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& option
   for (std::size_t r = 0; r < n; ++r) {
     controllers[r] = make_controller(scenario.controller.name);
     if (!controllers[r]) throw std::runtime_error("unknown controller " + scenario.controller.name);
-    ControllerContext ctx;
-    ctx.robot_id = static_cast<RobotId>(r);
-    ctx.spec = scenario.robots.spec;
-    ctx.run_seed = scenario.seed;
-    ctx.dt_s = scenario.dt_s;
-    ctx.params = scenario.controller.params;
-    controllers[r]->init(ctx);
+    controllers[r]->init(controller_context(scenario, static_cast<RobotId>(r)));
   }
 
   ThreadPool pool(std::max(1, options.threads));
@@ -35,16 +48,17 @@ nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& option
   std::vector<ActuatorCommand> commands(n);
   std::vector<const ActuatorCommand*> command_ptrs(n);
   for (std::size_t r = 0; r < n; ++r) command_ptrs[r] = &commands[r];
-  std::vector<std::string> states(n);
+  std::vector<Telemetry> telemetry(n);
+  const bool oracle = needs_true_pose(scenario);
   Deliveries deliveries;   // routed during tick t-1, folded into the frames of tick t
   deliveries.inbox.resize(n);
   Deliveries next;
 
-  auto collect_states = [&] {
-    for (std::size_t r = 0; r < n; ++r) states[r] = controllers[r]->state();
+  auto collect_telemetry = [&] {
+    for (std::size_t r = 0; r < n; ++r) telemetry[r] = controllers[r]->telemetry();
   };
-  collect_states();
-  recorder.observe(world, CommStats{}, states);
+  collect_telemetry();
+  recorder.observe(world, CommStats{}, telemetry);
 
   const Tick total = scenario.ticks();
   for (Tick t = 0; t < total; ++t) {
@@ -53,6 +67,8 @@ nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& option
       for (std::size_t r = begin; r < end; ++r) {
         world.sense(static_cast<RobotId>(r), frames[r]);
         frames[r].messages = std::move(deliveries.inbox[r]);
+        frames[r].has_true_pose = oracle;
+        if (oracle) frames[r].true_pose = world.poses()[r];
         commands[r] = controllers[r]->step(frames[r]);
         commands[r].robot_id = static_cast<RobotId>(r);
         commands[r].tick = t;
@@ -68,8 +84,8 @@ nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& option
     pool.wait();
     std::swap(deliveries, next);
 
-    collect_states();
-    recorder.observe(world, deliveries.stats, states);
+    collect_telemetry();
+    recorder.observe(world, deliveries.stats, telemetry);
     if (options.on_progress) options.on_progress(t + 1, total);
   }
 
@@ -81,7 +97,7 @@ nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& option
   extra["items_retrieved"] = items.retrieved;
   extra["items_grabbed"] = items.grabbed;
   std::map<std::string, int> state_counts;
-  for (const auto& s : states) ++state_counts[s];
+  for (const auto& t : telemetry) ++state_counts[t.state];
   extra["states_final"] = state_counts;
   return recorder.finish(wall, extra);
 }

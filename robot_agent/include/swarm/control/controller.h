@@ -19,6 +19,8 @@ struct ControllerContext {
   std::uint64_t run_seed = 0;    ///< the run's seed; draw streams with stream_seed()
   double dt_s = 0.1;             ///< control period, seconds
   nlohmann::json params = nlohmann::json::object();  ///< `controller.params` of the scenario
+  Vec2 true_nest{0.0, 0.0};        ///< oracle: nest centre, world frame (perfect information only)
+  std::vector<Vec2> true_sources;  ///< oracle: source centres, world frame, scenario order
 };
 
 /// A robot controller. One instance per robot; never shared between threads.
@@ -35,8 +37,10 @@ class Controller {
   virtual ActuatorCommand step(const SensorFrame& frame) = 0;
   /// Forgets all state, as after init() with the same context.
   virtual void reset() = 0;
-  /// Name of the current behaviour state (for recordings and plots), e.g. "explore".
-  virtual std::string state() const { return "default"; }
+  /// State and beliefs after the last step (for recordings and metrics; never sent to robots).
+  virtual Telemetry telemetry() const { return Telemetry{}; }
+  /// True when the controller needs the oracle fields of its frames (perfect information).
+  virtual bool needs_true_pose() const { return false; }
 };
 
 /// Factory for a controller by scenario name; nullptr when the name is unknown.

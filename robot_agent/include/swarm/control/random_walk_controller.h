@@ -41,8 +41,8 @@ class RandomWalkController : public Controller {
   ActuatorCommand step(const SensorFrame& frame) override;
   /// Back to the state right after init(): same random stream, heading 0, step count 0.
   void reset() override;
-  /// Always "explore".
-  std::string state() const override { return "explore"; }
+  /// State "explore" and the odometric pose.
+  Telemetry telemetry() const override;
 
   /// Heading in the robot's odometric frame, integrated from wheel odometry, radians.
   double heading_rad() const { return heading_rad_; }
@@ -57,6 +57,7 @@ class RandomWalkController : public Controller {
   int message_bytes_ = 10;
   Rng rng_;
   double heading_rad_ = 0.0;
+  double x_m_ = 0.0, y_m_ = 0.0;  // odometric position
   std::uint32_t steps_taken_ = 0;
 };
 

@@ -31,8 +31,8 @@ class RunRecorder {
   /// `out_dir` empty: nothing is written, metrics are still kept. `record`: write recording.csv.
   RunRecorder(const Scenario& scenario, std::string out_dir, bool record);
   /// Observes the world at its current tick (call once at tick 0 and after every step), with
-  /// the comm statistics of the tick just routed and each robot's controller state name.
-  void observe(const World& world, const CommStats& comm, const std::vector<std::string>& states);
+  /// the comm statistics of the tick just routed and each robot's controller telemetry.
+  void observe(const World& world, const CommStats& comm, const std::vector<Telemetry>& telemetry);
   /// Builds summary.json (scalar fields plus `extra`), writes it and closes every file.
   nlohmann::json finish(double wall_time_s, const nlohmann::json& extra = {});
   /// The trajectory hash so far.
