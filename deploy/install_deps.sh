@@ -8,7 +8,7 @@ packages=(
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
   libbox2d-dev libeigen3-dev libspdlog-dev catch2 libyaml-cpp-dev
   libcli11-dev nlohmann-json3-dev
-  python3 python3-numpy python3-matplotlib
+  python3 python3-numpy python3-matplotlib python3-yaml
   iproute2 procps
 )
 
