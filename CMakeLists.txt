@@ -22,6 +22,7 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(robot_agent)
 add_subdirectory(comm_model)
+add_subdirectory(idl)
 add_subdirectory(world_server)
 add_subdirectory(tools)
 

@@ -11,3 +11,8 @@ add_library(swarm::robot_agent ALIAS swarm_robot_agent)
 target_include_directories(swarm_robot_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(swarm_robot_agent PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE swarm_warnings)
+
+# The agent executable: the DDS backend of one robot (links Fast DDS; the library above does not).
+find_package(CLI11 REQUIRED)
+add_executable(robot_agent src/robot_agent_main.cpp)
+target_link_libraries(robot_agent PRIVATE swarm::robot_agent swarm::idl CLI11::CLI11 swarm_warnings)

@@ -18,3 +18,9 @@ target_sources(swarm_world_server INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src/box2
 target_link_libraries(swarm_world_server
   PUBLIC swarm::robot_agent swarm::comm_model Threads::Threads
   PRIVATE box2d::box2d yaml-cpp spdlog::spdlog swarm_warnings)
+
+# The world server executable: the DDS shell around the world core.
+find_package(CLI11 REQUIRED)
+add_executable(world_server src/world_server_main.cpp)
+target_link_libraries(world_server PRIVATE swarm::world_server swarm::idl CLI11::CLI11 spdlog::spdlog
+  swarm_warnings)

@@ -1,0 +1,125 @@
+// comm_bridge: the DDS shell around the comm model. For every tick's world state (true poses
+// and the robots' broadcasts) it calls route_messages and publishes the tick's deliveries.
+
+#include <signal.h>
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <optional>
+
+#include "swarm/comm/comm_model.h"
+#include "swarm/idl/convert.h"
+#include "swarm/idl/participant.h"
+#include "swarm_typesPubSubTypes.h"
+
+namespace {
+
+using namespace swarm;
+namespace dds = idl::dds;
+
+std::atomic<bool> g_stop{false};
+
+class Bridge : public dds::DataReaderListener {
+ public:
+  explicit Bridge(const idl::DdsOptions& options)
+      : participant_listener_("comm_bridge"), node_(client(options), "comm_bridge", &participant_listener_) {
+    deliveries_writer_ = node_.writer(
+        node_.topic<swarm_dds::CommDeliveriesPubSubType>(idl::topics::kDeliveries), idl::stream_writer_qos(4));
+    config_reader_ = node_.reader(node_.topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
+                                  idl::state_reader_qos(), this);
+    state_reader_ = node_.reader(node_.topic<swarm_dds::WorldStatePubSubType>(idl::topics::kWorldState),
+                                 idl::stream_reader_qos(2), this);
+    status_reader_ = node_.reader(node_.topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
+                                  idl::state_reader_qos(), this);
+  }
+
+  void on_data_available(dds::DataReader* reader) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    dds::SampleInfo info;
+    if (reader == config_reader_) {
+      swarm_dds::RunConfig c;
+      while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        session_ = c.world_session();
+        seed_ = c.seed();
+        params_ = idl::comm_params_from_dds(c);
+        spdlog::info("comm bridge: world session {:016x}", session_);
+      }
+    } else if (reader == status_reader_) {
+      swarm_dds::RunStatus s;
+      while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
+        if (info.valid_data && s.world_session() == session_ && s.phase() == 2) finished_ = true;
+      }
+      changed_.notify_all();
+    } else if (reader == state_reader_) {
+      swarm_dds::WorldState state;
+      while (reader->take_next_sample(&state, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data || !params_ || state.world_session() != session_) continue;
+        const std::vector<CommRobot> robots = idl::comm_robots_from_dds(state);
+        const Deliveries d =
+            route_messages(*params_, robots, idl::walls_from_dds(state), seed_, state.tick());
+        idl::to_dds(d, session_, state.tick(), sample_);
+        deliveries_writer_->write(&sample_);
+        ++ticks_;
+      }
+    }
+  }
+
+  // Runs until the world says the run is finished or a signal arrives.
+  int run() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!g_stop && !finished_) changed_.wait_for(lock, std::chrono::milliseconds(100));
+    spdlog::info("comm bridge: routed {} ticks", ticks_);
+    return g_stop ? 130 : 0;
+  }
+
+ private:
+  static idl::DdsOptions client(idl::DdsOptions o) {
+    o.discovery_server = false;
+    return o;
+  }
+
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::uint64_t session_ = 0;
+  std::uint64_t seed_ = 0;
+  std::optional<CommParams> params_;
+  bool finished_ = false;
+  std::uint64_t ticks_ = 0;
+  swarm_dds::CommDeliveries sample_;
+  idl::LoggingParticipantListener participant_listener_;
+  idl::DdsNode node_;
+  dds::DataWriter* deliveries_writer_ = nullptr;
+  dds::DataReader* config_reader_ = nullptr;
+  dds::DataReader* state_reader_ = nullptr;
+  dds::DataReader* status_reader_ = nullptr;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"swarmsim comm bridge: routes the robots' messages over Fast DDS"};
+  idl::DdsOptions dds;
+  std::string log_file;
+  app.add_option("--domain", dds.domain_id, "DDS domain id")->capture_default_str();
+  app.add_option("--discovery", dds.discovery_host, "World server address")->capture_default_str();
+  app.add_option("--discovery-port", dds.discovery_port,
+                 "World server discovery port (default 17400 + domain)");
+  app.add_option("--lease", dds.lease_s, "Participant lease in seconds")->capture_default_str();
+  app.add_option("--log", log_file, "Log file");
+  CLI11_PARSE(app, argc, argv);
+  idl::setup_process_logging("comm_bridge", log_file);
+  signal(SIGINT, [](int) { g_stop = true; });
+  signal(SIGTERM, [](int) { g_stop = true; });
+  try {
+    Bridge bridge(dds);
+    return bridge.run();
+  } catch (const std::exception& e) {
+    spdlog::error("comm bridge: {}", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,117 @@
+#pragma once
+// Fast DDS set-up shared by the world server, the comm bridge and the agents: one participant
+// per process, discovery through the world server (a Fast DDS discovery server) so hundreds of
+// processes on one host match in seconds, shared memory between local processes, UDP across
+// hosts, short leases so a dead process is noticed within 2 s.
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <map>
+#include <memory>
+#include <string>
+
+namespace swarm::idl {
+
+namespace dds = eprosima::fastdds::dds;
+
+/// Where and how a process joins the run's DDS domain.
+struct DdsOptions {
+  int domain_id = 0;                 ///< DDS domain; each run (and each test) its own
+  std::string discovery_host = "127.0.0.1";  ///< the world server's address
+  int discovery_port = 0;            ///< the world server's discovery port; 0: default_port()
+  bool discovery_server = false;     ///< this participant is the discovery server (the world)
+  int participant_id = -1;           ///< fixed RTPS participant id (-1: automatic)
+  double lease_s = 2.0;              ///< participant lease: a silent peer is dropped after it, s
+
+  /// Default discovery port of a domain (17400 + domain id).
+  int port() const { return discovery_port > 0 ? discovery_port : 17400 + domain_id; }
+};
+
+/// Reads DdsOptions from the environment (SWARM_DOMAIN, SWARM_DISCOVERY=host:port), keeping
+/// `base`'s values for variables that are not set.
+DdsOptions dds_options_from_env(DdsOptions base);
+
+/// Logs `name`'s info and above to `file` (if not empty), warnings and errors to stderr.
+void setup_process_logging(const std::string& name, const std::string& file);
+
+/// Reliable, transient-local, one sample per instance: state that late joiners must see.
+dds::DataWriterQos state_writer_qos();
+/// Reader side of state_writer_qos().
+dds::DataReaderQos state_reader_qos();
+/// Reliable, volatile, keep-last `depth`: the per-tick streams.
+dds::DataWriterQos stream_writer_qos(int depth);
+/// Reader side of stream_writer_qos().
+dds::DataReaderQos stream_reader_qos(int depth);
+
+/// Logs QoS mismatches and liveliness losses of a participant's endpoints.
+class LoggingParticipantListener : public dds::DomainParticipantListener {
+ public:
+  /// `name` prefixes every log line.
+  explicit LoggingParticipantListener(std::string name) : name_(std::move(name)) {}
+  void on_offered_incompatible_qos(dds::DataWriter* writer,
+                                   const dds::OfferedIncompatibleQosStatus& status) override;
+  void on_requested_incompatible_qos(dds::DataReader* reader,
+                                     const dds::RequestedIncompatibleQosStatus& status) override;
+
+ protected:
+  std::string name_;
+};
+
+/// One process's participant with a publisher, a subscriber and its topics.
+class DdsNode {
+ public:
+  /// Creates the participant; throws std::runtime_error when Fast DDS refuses.
+  DdsNode(const DdsOptions& options, const std::string& name,
+          dds::DomainParticipantListener* listener);
+  ~DdsNode();
+  DdsNode(const DdsNode&) = delete;
+  DdsNode& operator=(const DdsNode&) = delete;
+
+  /// The topic `name` of type T (a generated PubSubType), created on first use.
+  template <typename PubSubType>
+  dds::Topic* topic(const std::string& name) {
+    auto it = topics_.find(name);
+    if (it != topics_.end()) return it->second;
+    dds::TypeSupport type(new PubSubType());
+    if (participant_->find_type(type.get_type_name()) == nullptr) type.register_type(participant_);
+    dds::Topic* t = participant_->create_topic(name, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+    if (!t) throw std::runtime_error("cannot create DDS topic " + name);
+    topics_[name] = t;
+    return t;
+  }
+  /// A writer on `topic`; throws when Fast DDS refuses.
+  dds::DataWriter* writer(dds::Topic* topic, const dds::DataWriterQos& qos,
+                          dds::DataWriterListener* listener = nullptr);
+  /// A reader on `topic`; throws when Fast DDS refuses.
+  dds::DataReader* reader(dds::Topic* topic, const dds::DataReaderQos& qos,
+                          dds::DataReaderListener* listener = nullptr);
+  /// The participant.
+  dds::DomainParticipant* participant() { return participant_; }
+
+ private:
+  dds::DomainParticipant* participant_ = nullptr;
+  dds::Publisher* publisher_ = nullptr;
+  dds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, dds::Topic*> topics_;
+};
+
+/// Topic names of a run.
+namespace topics {
+inline const char* const kRunConfig = "swarm/run_config";
+inline const char* const kRunStatus = "swarm/run_status";
+inline const char* const kJoinRequest = "swarm/join_request";
+inline const char* const kJoinReply = "swarm/join_reply";
+inline const char* const kCommand = "swarm/command";
+inline const char* const kWorldState = "swarm/world_state";
+inline const char* const kDeliveries = "swarm/deliveries";
+/// Robot `id`'s sensor frames: one topic per robot, so an agent receives only its own.
+inline std::string frame(std::uint32_t id) { return "swarm/frame/" + std::to_string(id); }
+}  // namespace topics
+
+}  // namespace swarm::idl

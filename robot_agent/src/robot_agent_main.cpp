@@ -1,0 +1,263 @@
+// robot_agent: one robot's controller as its own process. Takes its controller and parameters
+// from the run configuration the world publishes, joins with its robot id, then answers every
+// sensor frame with an actuator command. A new world session resets it.
+
+#include <signal.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <thread>
+
+#include "swarm/control/controller.h"
+#include "swarm/idl/convert.h"
+#include "swarm/idl/participant.h"
+#include "swarm_typesPubSubTypes.h"
+
+namespace {
+
+using namespace swarm;
+using Clock = std::chrono::steady_clock;
+namespace dds = idl::dds;
+
+constexpr int kExitRefused = 3;
+std::atomic<bool> g_stop{false};
+
+template <typename Sample>
+class CallbackListener : public dds::DataReaderListener {
+ public:
+  explicit CallbackListener(std::function<void(const Sample&)> f) : f_(std::move(f)) {}
+  void on_data_available(dds::DataReader* reader) override {
+    Sample sample;
+    dds::SampleInfo info;
+    while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) f_(sample);
+    }
+  }
+
+ private:
+  std::function<void(const Sample&)> f_;
+};
+
+class Agent {
+ public:
+  Agent(RobotId id, const idl::DdsOptions& dds_options, double rejoin_s)
+      : id_(id),
+        rejoin_s_(rejoin_s),
+        participant_listener_("robot_agent " + std::to_string(id)),
+        config_listener_([this](const swarm_dds::RunConfig& c) { on_config(c); }),
+        reply_listener_([this](const swarm_dds::JoinReply& r) { on_reply(r); }),
+        status_listener_([this](const swarm_dds::RunStatus& s) { on_status(s); }),
+        frame_listener_([this](const swarm_dds::SensorFrame& f) { on_frame(f); }),
+        node_(client_options(dds_options), "robot_agent_" + std::to_string(id),
+              &participant_listener_) {
+    std::random_device rd;
+    agent_session_ = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^ static_cast<std::uint64_t>(getpid());
+    join_writer_ = node_.writer(node_.topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest),
+                                idl::state_writer_qos());
+    command_writer_ = node_.writer(
+        node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand), idl::stream_writer_qos(4));
+    frame_reader_ = node_.reader(node_.topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(id)),
+                 idl::stream_reader_qos(2), &frame_listener_);
+    auto reply_qos = idl::state_reader_qos();
+    reply_qos.history().depth = 4;
+    node_.reader(node_.topic<swarm_dds::JoinReplyPubSubType>(idl::topics::kJoinReply), reply_qos,
+                 &reply_listener_);
+    node_.reader(node_.topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
+                 idl::state_reader_qos(), &status_listener_);
+    node_.reader(node_.topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
+                 idl::state_reader_qos(), &config_listener_);
+  }
+
+  // Runs until the world says the run is finished (0), the join is refused (3) or a signal.
+  int run() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!g_stop) {
+      changed_.wait_for(lock, std::chrono::milliseconds(100));
+      if (refused_) {
+        spdlog::error("robot {}: join refused: {}", id_, refusal_);
+        return kExitRefused;
+      }
+      if (finished_) {
+        spdlog::info("robot {}: run finished after {} steps", id_, steps_);
+        return 0;
+      }
+      // Join once this agent's frame reader and command writer are matched with the world, so
+      // that no sample of tick 0 can be lost; ask again if no reply comes.
+      if (config_ && !joined_ && !refused_ && Clock::now() - last_join_ > std::chrono::seconds(2) &&
+          endpoints_matched()) {
+        send_join();
+      }
+      // No frame for a while during a run: the world may have dropped this robot (e.g. after
+      // the process was stopped); ask to join again, which restarts the controller.
+      if (joined_ && running_ && Clock::now() - last_frame_ > seconds(rejoin_s_)) {
+        spdlog::warn("robot {}: no frame for {:.1f} s, joining again", id_, rejoin_s_);
+        joined_ = false;
+        last_join_ = Clock::time_point{};
+      }
+    }
+    return 130;
+  }
+
+ private:
+  static idl::DdsOptions client_options(idl::DdsOptions o) {
+    o.discovery_server = false;
+    return o;
+  }
+  static Clock::duration seconds(double s) {
+    return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+  }
+
+  // Called with mutex_ held.
+  void send_join() {
+    swarm_dds::JoinRequest j;
+    j.robot_id(id_);
+    j.agent_session(agent_session_);
+    j.attempt(++attempt_);
+    j.robot_kind(config_ ? nlohmann::json::parse(config_->spec_json().to_string()).value("kind", "")
+                         : std::string());
+    j.controller(config_ ? config_->controller().to_string() : std::string());
+    j.pid(static_cast<std::uint32_t>(getpid()));
+    join_writer_->write(&j);
+    last_join_ = Clock::now();
+  }
+
+  void on_config(const swarm_dds::RunConfig& c) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (config_ && config_->world_session() == c.world_session()) return;
+    if (config_) spdlog::info("robot {}: new world session {:016x}: resetting", id_, c.world_session());
+    config_ = c;
+    joined_ = running_ = finished_ = false;
+    controller_.reset();
+    if (id_ >= c.robot_count()) {
+      refused_ = true;
+      refusal_ = "robot id " + std::to_string(id_) + " is not in this run of " +
+                 std::to_string(c.robot_count()) + " robots";
+    } else {
+      last_join_ = Clock::time_point{};  // join as soon as the endpoints are matched
+    }
+    changed_.notify_all();
+  }
+
+  void on_reply(const swarm_dds::JoinReply& r) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (r.robot_id() != id_ || r.agent_session() != agent_session_ || !config_ ||
+        r.world_session() != config_->world_session() || joined_) {
+      return;
+    }
+    if (!r.accepted()) {
+      refused_ = true;
+      refusal_ = r.reason().to_string();
+    } else {
+      // A fresh controller for every accepted join.
+      controller_ = make_controller(config_->controller().to_string());
+      if (!controller_) {
+        refused_ = true;
+        refusal_ = "this agent has no controller named " + config_->controller().to_string();
+      } else {
+        controller_->init(idl::context_from_dds(*config_, id_));
+        joined_ = true;
+        last_frame_ = Clock::now();
+        spdlog::info("robot {}: joined world session {:016x} with controller {}", id_,
+                     config_->world_session(), config_->controller().to_string());
+      }
+    }
+    changed_.notify_all();
+  }
+
+  void on_status(const swarm_dds::RunStatus& s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!config_ || s.world_session() != config_->world_session()) return;
+    running_ = s.phase() == 1;
+    if (s.phase() == 2) finished_ = true;
+    changed_.notify_all();
+  }
+
+  void on_frame(const swarm_dds::SensorFrame& sample) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!joined_ || !controller_ || !config_ || sample.world_session() != config_->world_session() ||
+        sample.robot_id() != id_) {
+      return;
+    }
+    last_frame_ = Clock::now();
+    running_ = true;
+    const SensorFrame frame = idl::from_dds(sample);
+    ActuatorCommand command = controller_->step(frame);
+    command.robot_id = id_;
+    command.tick = frame.tick;
+    idl::to_dds(command, controller_->telemetry(), config_->world_session(), agent_session_,
+                command_sample_);
+    command_writer_->write(&command_sample_);
+    ++steps_;
+  }
+
+  bool endpoints_matched() {
+    dds::PublicationMatchedStatus w;
+    command_writer_->get_publication_matched_status(w);
+    dds::SubscriptionMatchedStatus r;
+    frame_reader_->get_subscription_matched_status(r);
+    return w.current_count > 0 && r.current_count > 0;
+  }
+
+  RobotId id_;
+  double rejoin_s_;
+  std::uint64_t agent_session_ = 0;
+  std::uint32_t attempt_ = 0;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::optional<swarm_dds::RunConfig> config_;
+  std::unique_ptr<Controller> controller_;
+  bool joined_ = false, running_ = false, finished_ = false, refused_ = false;
+  std::string refusal_;
+  std::uint64_t steps_ = 0;
+  Clock::time_point last_frame_{}, last_join_{};
+  swarm_dds::ActuatorCommand command_sample_;
+
+  // Listeners outlive the participant (declared before it, destroyed after it).
+  idl::LoggingParticipantListener participant_listener_;
+  CallbackListener<swarm_dds::RunConfig> config_listener_;
+  CallbackListener<swarm_dds::JoinReply> reply_listener_;
+  CallbackListener<swarm_dds::RunStatus> status_listener_;
+  CallbackListener<swarm_dds::SensorFrame> frame_listener_;
+  idl::DdsNode node_;
+  dds::DataWriter* join_writer_ = nullptr;
+  dds::DataWriter* command_writer_ = nullptr;
+  dds::DataReader* frame_reader_ = nullptr;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"swarmsim robot agent: one robot's controller over Fast DDS"};
+  std::uint32_t id = 0;
+  idl::DdsOptions dds;
+  std::string log_file;
+  double rejoin_s = 3.0;
+  app.add_option("--id", id, "Robot id to drive")->required();
+  app.add_option("--domain", dds.domain_id, "DDS domain id")->capture_default_str();
+  app.add_option("--discovery", dds.discovery_host, "World server address")->capture_default_str();
+  app.add_option("--discovery-port", dds.discovery_port,
+                 "World server discovery port (default 17400 + domain)");
+  app.add_option("--lease", dds.lease_s, "Participant lease in seconds")->capture_default_str();
+  app.add_option("--rejoin-after", rejoin_s, "Join again after this long without a frame, s")
+      ->capture_default_str();
+  app.add_option("--log", log_file, "Log file");
+  CLI11_PARSE(app, argc, argv);
+
+  idl::setup_process_logging("robot_agent", log_file);
+  signal(SIGINT, [](int) { g_stop = true; });
+  signal(SIGTERM, [](int) { g_stop = true; });
+  try {
+    Agent agent(id, dds, rejoin_s);
+    return agent.run();
+  } catch (const std::exception& e) {
+    spdlog::error("robot {}: {}", id, e.what());
+    return 1;
+  }
+}
