@@ -6,6 +6,11 @@ add_library(swarm_robot_agent
   src/navigation.cpp
   src/registry.cpp
   src/random_walk_controller.cpp
+  src/odometry.cpp
+  src/social_odometry.cpp
+  src/social_odometry_agent.cpp
+  src/social_odometry_navigation_controller.cpp
+  src/social_odometry_items_controller.cpp
 )
 add_library(swarm::robot_agent ALIAS swarm_robot_agent)
 target_include_directories(swarm_robot_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -42,9 +42,20 @@ void setup_process_logging(const std::string& name, const std::string& file) {
 
 namespace {
 
-void use_dynamic_memory(dds::RTPSEndpointQos& qos) {
-  // Samples are sized by their content, not by the IDL bounds (a WorldState's bound is MBs).
-  qos.history_memory_policy = rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
+// The most robots (instances of a keyed topic) one run may have.
+constexpr int kMaxInstances = 8192;
+
+// Sizes the history: the default keeps only 10 instances of a keyed topic, which would ignore
+// the joins and commands of every robot past the tenth. Samples are sized by their content,
+// not by the IDL bounds (a WorldState's bound is megabytes).
+template <typename Qos>
+void size_history(Qos& q, int depth) {
+  q.history().depth = depth;
+  q.resource_limits().max_instances = kMaxInstances;
+  q.resource_limits().max_samples_per_instance = depth;
+  q.resource_limits().max_samples = kMaxInstances * depth;
+  q.resource_limits().allocated_samples = 64;
+  q.endpoint().history_memory_policy = rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
 }
 
 }  // namespace
@@ -54,18 +65,16 @@ dds::DataWriterQos state_writer_qos() {
   q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
   q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
   q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  q.history().depth = 1;
-  use_dynamic_memory(q.endpoint());
+  size_history(q, 1);
   return q;
 }
 
-dds::DataReaderQos state_reader_qos() {
+dds::DataReaderQos state_reader_qos(int depth) {
   dds::DataReaderQos q = dds::DATAREADER_QOS_DEFAULT;
   q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
   q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
   q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  q.history().depth = 1;
-  use_dynamic_memory(q.endpoint());
+  size_history(q, depth);
   return q;
 }
 
@@ -74,11 +83,10 @@ dds::DataWriterQos stream_writer_qos(int depth) {
   q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
   q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
   q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  q.history().depth = depth;
+  size_history(q, depth);
   q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
   // Fast heartbeats so a lost packet is repaired within a tick, not after the 3 s default.
   q.reliable_writer_qos().times.heartbeatPeriod = {0, 50 * 1000 * 1000};
-  use_dynamic_memory(q.endpoint());
   return q;
 }
 
@@ -87,8 +95,7 @@ dds::DataReaderQos stream_reader_qos(int depth) {
   q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
   q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
   q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  q.history().depth = depth;
-  use_dynamic_memory(q.endpoint());
+  size_history(q, depth);
   return q;
 }
 

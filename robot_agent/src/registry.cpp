@@ -4,6 +4,8 @@
 
 #include "swarm/control/controller.h"
 #include "swarm/control/random_walk_controller.h"
+#include "swarm/control/social_odometry_items_controller.h"
+#include "swarm/control/social_odometry_navigation_controller.h"
 
 namespace swarm {
 
@@ -24,6 +26,8 @@ struct Registration {
 /// Every controller a scenario can name.
 constexpr Registration kTable[] = {
     {RandomWalkController::kName, &make<RandomWalkController>},
+    {SocialOdometryNavigationController::kName, &make<SocialOdometryNavigationController>},
+    {SocialOdometryItemsController::kName, &make<SocialOdometryItemsController>},
 };
 
 }  // namespace

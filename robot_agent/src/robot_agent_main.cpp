@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <mutex>
 #include <optional>
@@ -47,9 +48,10 @@ class CallbackListener : public dds::DataReaderListener {
 
 class Agent {
  public:
-  Agent(RobotId id, const idl::DdsOptions& dds_options, double rejoin_s)
+  Agent(RobotId id, const idl::DdsOptions& dds_options, double rejoin_s, std::int64_t nan_tick)
       : id_(id),
         rejoin_s_(rejoin_s),
+        nan_tick_(nan_tick),
         participant_listener_("robot_agent " + std::to_string(id)),
         config_listener_([this](const swarm_dds::RunConfig& c) { on_config(c); }),
         reply_listener_([this](const swarm_dds::JoinReply& r) { on_reply(r); }),
@@ -65,8 +67,7 @@ class Agent {
         node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand), idl::stream_writer_qos(4));
     frame_reader_ = node_.reader(node_.topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(id)),
                  idl::stream_reader_qos(2), &frame_listener_);
-    auto reply_qos = idl::state_reader_qos();
-    reply_qos.history().depth = 4;
+    auto reply_qos = idl::state_reader_qos(4);
     node_.reader(node_.topic<swarm_dds::JoinReplyPubSubType>(idl::topics::kJoinReply), reply_qos,
                  &reply_listener_);
     node_.reader(node_.topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
@@ -87,6 +88,16 @@ class Agent {
       if (finished_) {
         spdlog::info("robot {}: run finished after {} steps", id_, steps_);
         return 0;
+      }
+      if (!joined_ && Clock::now() - last_wait_report_ > std::chrono::seconds(5)) {
+        last_wait_report_ = Clock::now();
+        dds::PublicationMatchedStatus w;
+        command_writer_->get_publication_matched_status(w);
+        dds::SubscriptionMatchedStatus r;
+        frame_reader_->get_subscription_matched_status(r);
+        spdlog::info("robot {}: waiting to join: run config {}, frame reader matched {}, command "
+                     "writer matched {}", id_, config_ ? "received" : "not yet", r.current_count,
+                     w.current_count);
       }
       // Join once this agent's frame reader and command writer are matched with the world, so
       // that no sample of tick 0 can be lost; ask again if no reply comes.
@@ -114,9 +125,10 @@ class Agent {
     return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
   }
 
-  // Called with mutex_ held.
-  void send_join() {
+  // Called with mutex_ held. ready = false asks to join; true confirms an accepted join.
+  void send_join(bool ready = false) {
     swarm_dds::JoinRequest j;
+    j.ready(ready);
     j.robot_id(id_);
     j.agent_session(agent_session_);
     j.attempt(++attempt_);
@@ -164,6 +176,7 @@ class Agent {
         controller_->init(idl::context_from_dds(*config_, id_));
         joined_ = true;
         last_frame_ = Clock::now();
+        send_join(true);
         spdlog::info("robot {}: joined world session {:016x} with controller {}", id_,
                      config_->world_session(), config_->controller().to_string());
       }
@@ -174,7 +187,9 @@ class Agent {
   void on_status(const swarm_dds::RunStatus& s) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!config_ || s.world_session() != config_->world_session()) return;
-    running_ = s.phase() == 1;
+    const bool running = s.phase() == 1;
+    if (running && !running_) last_frame_ = Clock::now();  // the watchdog starts with the run
+    running_ = running;
     if (s.phase() == 2) finished_ = true;
     changed_.notify_all();
   }
@@ -186,11 +201,14 @@ class Agent {
       return;
     }
     last_frame_ = Clock::now();
-    running_ = true;
     const SensorFrame frame = idl::from_dds(sample);
     ActuatorCommand command = controller_->step(frame);
     command.robot_id = id_;
     command.tick = frame.tick;
+    if (static_cast<std::int64_t>(frame.tick) == nan_tick_) {
+      command.left_mps = std::nan("");  // fault injection: the world must reject this
+      spdlog::warn("robot {}: sending a NaN wheel speed at tick {} (fault injection)", id_, frame.tick);
+    }
     idl::to_dds(command, controller_->telemetry(), config_->world_session(), agent_session_,
                 command_sample_);
     command_writer_->write(&command_sample_);
@@ -207,6 +225,7 @@ class Agent {
 
   RobotId id_;
   double rejoin_s_;
+  std::int64_t nan_tick_;  // fault injection: tick whose command carries a NaN speed (-1: none)
   std::uint64_t agent_session_ = 0;
   std::uint32_t attempt_ = 0;
   std::mutex mutex_;
@@ -217,6 +236,7 @@ class Agent {
   std::string refusal_;
   std::uint64_t steps_ = 0;
   Clock::time_point last_frame_{}, last_join_{};
+  Clock::time_point last_wait_report_ = Clock::now();
   swarm_dds::ActuatorCommand command_sample_;
 
   // Listeners outlive the participant (declared before it, destroyed after it).
@@ -248,13 +268,16 @@ int main(int argc, char** argv) {
   app.add_option("--rejoin-after", rejoin_s, "Join again after this long without a frame, s")
       ->capture_default_str();
   app.add_option("--log", log_file, "Log file");
+  std::int64_t nan_tick = -1;
+  app.add_option("--fault-nan-at-tick", nan_tick,
+                 "Fault injection: send a NaN wheel speed in the command of this tick");
   CLI11_PARSE(app, argc, argv);
 
   idl::setup_process_logging("robot_agent", log_file);
   signal(SIGINT, [](int) { g_stop = true; });
   signal(SIGTERM, [](int) { g_stop = true; });
   try {
-    Agent agent(id, dds, rejoin_s);
+    Agent agent(id, dds, rejoin_s, nan_tick);
     return agent.run();
   } catch (const std::exception& e) {
     spdlog::error("robot {}: {}", id, e.what());

@@ -11,6 +11,8 @@
 #include <sstream>
 
 #include "swarm/control/controller.h"
+#include "swarm/robot/geometry.h"
+#include "swarm/robot/random.h"
 
 namespace swarm {
 namespace {
@@ -282,8 +284,24 @@ void read_robots(MapReader& root, RobotsConfig& robots) {
   }
 }
 
+// Stream extras of the scenario's own random draws (RandomPurpose::kScenario, robot id 0).
+constexpr std::uint64_t kSourcesCountDraw = 0;  // sources_count: [lo, hi]
+constexpr std::uint64_t kSourceAngleDraw = 1;   // + source index: angle_rad: [lo, hi]
+
+// Reads a number, or a range [lo, hi] (lo <= hi) drawn uniformly from `rng`; false on a bad node.
+bool read_number_or_range(const YAML::Node& n, Rng rng, double& out) {
+  if (n.IsScalar()) return MapReader::convert(n, out);
+  double lo = 0, hi = 0;
+  if (!n.IsSequence() || n.size() != 2 || !MapReader::convert(n[0], lo) ||
+      !MapReader::convert(n[1], hi) || lo > hi) {
+    return false;
+  }
+  out = lo + (hi - lo) * uniform01(rng);
+  return true;
+}
+
 void read_source(Reader& reader, const YAML::Node& node, const std::string& path,
-                 const AreaConfig& nest, SourceConfig& s) {
+                 const AreaConfig& nest, std::uint64_t seed, std::size_t index, SourceConfig& s) {
   MapReader m(reader, node, path);
   m.get<std::string>("type", s.type, one_of({"painted", "items"}));
   const bool has_center = m.has("center");
@@ -293,7 +311,16 @@ void read_source(Reader& reader, const YAML::Node& node, const std::string& path
     m.get<double>("distance_m", d, non_negative());
     s.distance_m = d;
   }
-  m.get<double>("angle_rad", s.angle_rad);
+  if (m.has("angle_rad")) {
+    const YAML::Node a = m.child("angle_rad");
+    const Rng rng(stream_seed(seed, 0, RandomPurpose::kScenario, kSourceAngleDraw + index));
+    if (!read_number_or_range(a, rng, s.angle_rad)) {
+      reader.issue(a, path + ".angle_rad",
+                   "expected an angle in radians or a range [lo, hi] (lo <= hi) to draw it "
+                   "from the seed, got " +
+                       scalar_text(a));
+    }
+  }
   if (has_center && s.distance_m) {
     reader.issue(m.child("distance_m"), path + ".distance_m",
                  "give either center or distance_m (with angle_rad), not both");
@@ -311,6 +338,78 @@ void read_source(Reader& reader, const YAML::Node& node, const std::string& path
   m.get<double>("item_radius_m", s.item_radius_m, positive());
   if (s.initial_items > s.max_items) {
     reader.issue(m.child("initial_items"), path + ".initial_items", "must be <= max_items");
+  }
+}
+
+// sources_count: an integer in [1, kMaxSourcesCount], or a range [lo, hi] drawn from the seed;
+// 0 when absent or invalid (reported).
+constexpr int kMaxSourcesCount = 64;
+int read_sources_count(MapReader& root, std::uint64_t seed) {
+  if (!root.has("sources_count")) return 0;
+  const YAML::Node n = root.child("sources_count");
+  int lo = 0, hi = 0;
+  bool ok = false;
+  if (n.IsScalar()) {
+    ok = MapReader::convert(n, lo);
+    hi = lo;
+  } else if (n.IsSequence() && n.size() == 2) {
+    ok = MapReader::convert(n[0], lo) && MapReader::convert(n[1], hi) && lo <= hi;
+  }
+  ok = ok && lo >= 1 && hi <= kMaxSourcesCount;
+  if (!ok) {
+    root.reader().issue(n, "sources_count",
+                        "expected an integer between 1 and " + std::to_string(kMaxSourcesCount) +
+                            ", or a range [lo, hi] of such integers to draw it from the seed, "
+                            "got " +
+                            scalar_text(n));
+    return 0;
+  }
+  if (lo == hi) return lo;
+  Rng rng(stream_seed(seed, 0, RandomPurpose::kScenario, kSourcesCountDraw));
+  const int span = hi - lo + 1;
+  return lo + std::min(span - 1, static_cast<int>(uniform01(rng) * span));
+}
+
+// sources_count M: the sources list is padded to M entries by repeating its last entry, and
+// source k is placed at angle sources[0].angle_rad + k pi / M from the nest (polar sources only).
+void expand_sources(Reader& reader, const YAML::Node& count_node, const YAML::Node& list, int count,
+                    Scenario& sc) {
+  const std::size_t given = sc.sources.size();
+  if (given == 0) {
+    reader.issue(count_node, "sources_count",
+                 "needs a sources list (its last entry is repeated up to sources_count)");
+    return;
+  }
+  if (given > static_cast<std::size_t>(count)) {
+    reader.issue(count_node, "sources_count",
+                 "is " + std::to_string(count) + " but the sources list has " +
+                     std::to_string(given) + " entries");
+    return;
+  }
+  bool ok = true;
+  for (std::size_t k = 0; k < given; ++k) {
+    const std::string path = "sources[" + std::to_string(k) + "]";
+    if (!sc.sources[k].distance_m) {
+      reader.issue(list[k], path + ".distance_m",
+                   "with sources_count every source is placed by distance_m (the angles are "
+                   "pi / sources_count apart)");
+      ok = false;
+    }
+    if (k > 0 && list[k].IsMap() && list[k]["angle_rad"].IsDefined()) {
+      reader.issue(list[k]["angle_rad"], path + ".angle_rad",
+                   "with sources_count the angles are sources[0].angle_rad + k pi / "
+                   "sources_count: give angle_rad on sources[0] only");
+      ok = false;
+    }
+  }
+  if (!ok) return;
+  while (sc.sources.size() < static_cast<std::size_t>(count))
+    sc.sources.push_back(sc.sources.back());
+  const double first = sc.sources[0].angle_rad;
+  for (std::size_t k = 0; k < sc.sources.size(); ++k) {
+    SourceConfig& s = sc.sources[k];
+    s.angle_rad = first + static_cast<double>(k) * kPi / count;
+    s.center = sc.nest.center + *s.distance_m * Vec2(std::cos(s.angle_rad), std::sin(s.angle_rad));
   }
 }
 
@@ -515,6 +614,7 @@ Scenario read_root(const YAML::Node& root, const std::string& name,
       n.get_vec2("center", sc.nest.center);
       n.get<double>("radius_m", sc.nest.radius_m, positive());
     }
+    const int sources_count = read_sources_count(m, sc.seed);
     const YAML::Node sources = m.child("sources");
     if (sources.IsDefined() && !sources.IsNull()) {
       if (!sources.IsSequence()) {
@@ -522,11 +622,14 @@ Scenario read_root(const YAML::Node& root, const std::string& name,
       } else {
         for (std::size_t i = 0; i < sources.size(); ++i) {
           SourceConfig s;
-          read_source(reader, sources[i], "sources[" + std::to_string(i) + "]", sc.nest, s);
+          read_source(reader, sources[i], "sources[" + std::to_string(i) + "]", sc.nest, sc.seed, i,
+                      s);
           sc.sources.push_back(s);
         }
       }
     }
+    if (sources_count > 0)
+      expand_sources(reader, m.child("sources_count"), sources, sources_count, sc);
     read_controller(m, sc.controller);
     {
       MapReader c(reader, m.child("comm"), "comm");

@@ -1,6 +1,7 @@
 #include "swarm/world/simulation.h"
 
 #include <chrono>
+#include <map>
 #include <stdexcept>
 
 #include "swarm/comm/comm_model.h"
@@ -54,10 +55,7 @@ nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& option
   deliveries.inbox.resize(n);
   Deliveries next;
 
-  auto collect_telemetry = [&] {
-    for (std::size_t r = 0; r < n; ++r) telemetry[r] = controllers[r]->telemetry();
-  };
-  collect_telemetry();
+  for (std::size_t r = 0; r < n; ++r) controllers[r]->telemetry_into(telemetry[r]);
   recorder.observe(world, CommStats{}, telemetry);
 
   const Tick total = scenario.ticks();
@@ -72,6 +70,8 @@ nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& option
         commands[r] = controllers[r]->step(frames[r]);
         commands[r].robot_id = static_cast<RobotId>(r);
         commands[r].tick = t;
+        // A controller only changes in step(): its telemetry for this tick is ready now.
+        controllers[r]->telemetry_into(telemetry[r]);
       }
     });
     // 3. Route this tick's messages on the true poses of t, beside 4. actuation and physics.
@@ -84,7 +84,6 @@ nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& option
     pool.wait();
     std::swap(deliveries, next);
 
-    collect_telemetry();
     recorder.observe(world, deliveries.stats, telemetry);
     if (options.on_progress) options.on_progress(t + 1, total);
   }

@@ -204,7 +204,8 @@ bool World::spawn_item(int source, Rng& rng) {
     b2CircleShape circle;
     circle.m_radius = static_cast<float>(s.item_radius_m);
     body->CreateFixture(&circle, 0.0f);
-    items_.push_back(Item{Vec2(body->GetPosition().x, body->GetPosition().y), source, false, 0});
+    items_.push_back(Item{Vec2(body->GetPosition().x, body->GetPosition().y), source, false, 0,
+                          next_item_id_++});
     physics_->items.push_back(body);
     ++item_stats_.spawned[source];
     return true;

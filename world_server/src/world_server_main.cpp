@@ -35,6 +35,7 @@ namespace rtps = eprosima::fastrtps::rtps;
 
 constexpr int kExitScenarioError = 2;
 constexpr int kExitAgentsMissing = 3;
+constexpr double kFirstTickDeadline_s = 10.0;  // lockstep deadline of tick 0
 
 std::atomic<bool> g_stop{false};
 
@@ -42,6 +43,7 @@ std::atomic<bool> g_stop{false};
 struct Slot {
   bool joined = false;          // an agent was accepted for this id
   bool live = false;            // that agent is alive (not lost)
+  bool ready = false;           // that agent confirmed it has its controller: frames may go
   std::uint64_t agent_session = 0;
   std::uint32_t pid = 0;
   rtps::GuidPrefix_t prefix;    // the agent's participant, for liveness
@@ -155,8 +157,7 @@ class DistributedWorld {
           node_.topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(static_cast<std::uint32_t>(r))),
           idl::stream_writer_qos(2)));
     }
-    auto join_qos = idl::state_reader_qos();
-    join_qos.history().depth = 4;
+    auto join_qos = idl::state_reader_qos(4);
     node_.reader(node_.topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest), join_qos,
                  &join_listener_);
     command_reader_ = node_.reader(node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand),
@@ -202,7 +203,7 @@ class DistributedWorld {
       // 1. Frames of tick t for every live robot, with the deliveries of tick t-1.
       std::fill(have_command_.begin(), have_command_.end(), false);
       for (std::size_t r = 0; r < n_; ++r) {
-        if (!slots_[r].live) continue;
+        if (!active(r)) continue;
         world_.sense(static_cast<RobotId>(r), frame);
         frame.messages = std::move(deliveries.inbox[r]);
         frame.has_true_pose = oracle_;
@@ -211,15 +212,24 @@ class DistributedWorld {
         frame_writers_[r]->write(&frame_sample);
       }
       // 2. Commands of tick t: every live agent's, until the deadline (lockstep) or the period.
+      // The first tick may wait longer: N processes answering their first frame at once start
+      // cold (page faults, lazy set-up) and must not be counted as missing.
+      const double wait_s = t == 0 ? std::max(scenario_.clock.step_deadline_s, kFirstTickDeadline_s)
+                                   : scenario_.clock.step_deadline_s;
       const auto deadline =
           realtime ? next_step + std::chrono::duration_cast<Clock::duration>(period)
                    : Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                        std::chrono::duration<double>(scenario_.clock.step_deadline_s));
+                                        std::chrono::duration<double>(wait_s));
       wait_until(deadline, [&] { return realtime ? false : all_live_commands_in(); });
+      std::string missing;
       for (std::size_t r = 0; r < n_; ++r) {
         command_ptrs[r] = have_command_[r] ? &commands_[r] : nullptr;
-        if (slots_[r].live && !have_command_[r]) ++missed_commands_;
+        if (active(r) && !have_command_[r]) {
+          ++missed_commands_;
+          missing += (missing.empty() ? "" : " ") + std::to_string(r);
+        }
       }
+      if (!missing.empty()) spdlog::info("tick {}: no command from robot(s) {}", t, missing);
       // 3. The tick's broadcasts and true poses go to the bridge; 4. actuate and step meanwhile.
       const std::vector<CommRobot> comm = world_.comm_robots(command_ptrs);
       swarm_dds::WorldState state;
@@ -287,9 +297,12 @@ class DistributedWorld {
     }
   }
 
+  // A robot whose agent is alive and ready gets frames and is waited for.
+  bool active(std::size_t r) const { return slots_[r].live && slots_[r].ready; }
+
   bool all_live_commands_in() const {
     for (std::size_t r = 0; r < n_; ++r) {
-      if (slots_[r].live && !have_command_[r]) return false;
+      if (active(r) && !have_command_[r]) return false;
     }
     return true;
   }
@@ -358,6 +371,12 @@ class DistributedWorld {
     reply.agent_session(join.agent_session());
     reply.world_session(session_);
     const std::uint32_t id = join.robot_id();
+    if (join.ready()) {
+      if (id < n_ && slots_[id].live && slots_[id].agent_session == join.agent_session()) {
+        slots_[id].ready = true;
+      }
+      return;
+    }
     if (id >= n_) {
       reply.accepted(false);
       reply.reason("robot id " + std::to_string(id) + " is not in this run (ids 0.." +
@@ -368,9 +387,11 @@ class DistributedWorld {
       reply.reason("robot " + std::to_string(id) + " is already driven by a live agent (pid " +
                    std::to_string(slots_[id].pid) + ")");
       spdlog::warn("refused a second agent (pid {}) for live robot {}", join.pid(), id);
+    } else if (slots_[id].live) {
+      reply.accepted(true);  // the same live agent asking again: its reply was late
     } else {
       const bool rejoin = slots_[id].joined;
-      slots_[id] = Slot{true, true, join.agent_session(), join.pid(), prefix};
+      slots_[id] = Slot{true, true, false, join.agent_session(), join.pid(), prefix};
       reply.accepted(true);
       spdlog::info("robot {} {} (agent pid {}, attempt {})", id, rejoin ? "rejoined" : "joined",
                    join.pid(), join.attempt());
@@ -403,11 +424,19 @@ class DistributedWorld {
     auto last_report = Clock::now();
     auto ready = [&] {
       std::size_t joined = 0;
-      for (const Slot& s : slots_) joined += s.live;
+      for (std::size_t r = 0; r < n_; ++r) joined += active(r);
       joined_ = joined;
       if (Clock::now() - last_report > std::chrono::seconds(1)) {
         last_report = Clock::now();
         publish_status(0);
+        dds::PublicationMatchedStatus cfg, reply;
+        config_writer_->get_publication_matched_status(cfg);
+        reply_writer_->get_publication_matched_status(reply);
+        dds::SubscriptionMatchedStatus cmd;
+        command_reader_->get_subscription_matched_status(cmd);
+        spdlog::info("waiting: {} of {} agents joined; matched: {} config readers, {} reply "
+                     "readers, {} command writers", joined, n_, cfg.current_count,
+                     reply.current_count, cmd.current_count);
       }
       if (joined < n_) return false;
       // Every agent's frame reader and command writer must be matched before tick 0, or the
@@ -426,7 +455,7 @@ class DistributedWorld {
       std::string missing;
       int shown = 0;
       for (std::size_t r = 0; r < n_ && shown < 20; ++r) {
-        if (!slots_[r].live) {
+        if (!active(r)) {
           missing += (missing.empty() ? "" : ", ") + std::to_string(r);
           ++shown;
         }

@@ -42,8 +42,8 @@ void setup_process_logging(const std::string& name, const std::string& file);
 
 /// Reliable, transient-local, one sample per instance: state that late joiners must see.
 dds::DataWriterQos state_writer_qos();
-/// Reader side of state_writer_qos().
-dds::DataReaderQos state_reader_qos();
+/// Reader side of state_writer_qos(), keeping `depth` samples per instance.
+dds::DataReaderQos state_reader_qos(int depth = 1);
 /// Reliable, volatile, keep-last `depth`: the per-tick streams.
 dds::DataWriterQos stream_writer_qos(int depth);
 /// Reader side of stream_writer_qos().

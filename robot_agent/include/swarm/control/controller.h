@@ -39,6 +39,8 @@ class Controller {
   virtual void reset() = 0;
   /// State and beliefs after the last step (for recordings and metrics; never sent to robots).
   virtual Telemetry telemetry() const { return Telemetry{}; }
+  /// Same as telemetry(), written into `out` so its buffers can be reused tick after tick.
+  virtual void telemetry_into(Telemetry& out) const { out = telemetry(); }
   /// True when the controller needs the oracle fields of its frames (perfect information).
   virtual bool needs_true_pose() const { return false; }
 };

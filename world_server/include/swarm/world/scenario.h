@@ -49,7 +49,8 @@ struct SourceConfig {
   std::string type = "painted";   ///< "painted" or "items"
   Vec2 center{3.0, 0.0};          ///< centre, world frame, m (derived when distance_m is set)
   std::optional<double> distance_m;  ///< distance from the nest centre, m (with angle_rad)
-  double angle_rad = 0.0;         ///< direction from the nest centre, radians
+  double angle_rad = 0.0;            ///< direction from the nest centre, rad (YAML: a number or a
+                                     ///< range [lo, hi] drawn from the seed; resolved: the draw)
   double radius_m = 0.5;          ///< painted radius (grey disc drawn for both types), m
   double spread_sigma_m = 0.35;   ///< items: std. dev. of the Gaussian spread, m
   double min_spacing_m = 0.14;    ///< items: minimum centre-to-centre distance, m
@@ -88,7 +89,10 @@ struct Scenario {
   RobotsConfig robots;             ///< the swarm
   ArenaConfig arena;               ///< walls
   AreaConfig nest;                 ///< the nest (black)
-  std::vector<SourceConfig> sources;  ///< the sources, in scenario order
+  /// The sources, in scenario order. YAML `sources_count: M` (or a range [lo, hi] drawn from
+  /// the seed) pads the list to M by repeating its last entry and places source k at angle
+  /// sources[0].angle_rad + k pi / M; resolved, the list is written expanded.
+  std::vector<SourceConfig> sources;
   ControllerConfig controller;     ///< controller name and parameters
   CommParams comm;                 ///< comm model parameters
   PhysicsConfig physics;           ///< Box2D stepping

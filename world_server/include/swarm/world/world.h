@@ -20,6 +20,7 @@ struct Item {
   int source = 0;               ///< index of the source it belongs to
   bool carried = false;         ///< held by a robot's gripper
   RobotId carrier = 0;          ///< who holds it, when carried
+  std::uint64_t id = 0;         ///< stable identity: creation order from 0, never reused
 };
 
 /// Counts of what happened to items since the start of the run.
@@ -92,6 +93,7 @@ class World {
   std::vector<Rng> wheel_rngs_;
   Rng item_rng_;
   std::vector<Item> items_;
+  std::uint64_t next_item_id_ = 0;
   std::vector<int> carrying_;  // per robot: item index or -1
   ItemStats item_stats_;
   std::vector<WallSegment> walls_;           // physical wall segments

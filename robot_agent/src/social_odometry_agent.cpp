@@ -1,0 +1,172 @@
+#include "swarm/control/social_odometry_agent.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "swarm/robot/geometry.h"
+
+namespace swarm {
+
+nlohmann::json SocialOdometryAgent::default_params() {
+  return {
+      {"aggregation", "wa"},
+      {"beta", 10.0},
+      {"pi_source", 0},
+      {"communicate", true},
+      {"tau_steps", 10},
+      {"rho", 0.0},
+      {"weight_goal", 1.0},
+      {"weight_long_range", 1.0},
+      {"weight_short_range", 3.0},
+      {"avoidance_range_m", 1.0},
+      {"base_speed_mps", -1.0},
+      {"arrival_radius_m", 0.1},
+  };
+}
+
+void SocialOdometryAgent::init(const ControllerContext& context, const nlohmann::json& params,
+                               const char* who) {
+  context_ = context;
+  const std::string prefix = std::string(who) + ": ";
+  const std::string name = params.at("aggregation").get<std::string>();
+  const auto mechanism = aggregation_from_string(name);
+  if (!mechanism) {
+    throw std::invalid_argument(prefix + "aggregation must be one of fermi, hs, rs, wa, pi (got " +
+                                name + ")");
+  }
+  aggregation_ = *mechanism;
+  beta_ = params.at("beta").get<double>();
+  if (!(beta_ >= 0.0)) throw std::invalid_argument(prefix + "beta must be >= 0");
+  pi_source_ = params.at("pi_source").get<int>();
+  if (aggregation_ == Aggregation::kPerfectInformation &&
+      (pi_source_ < 0 || pi_source_ >= static_cast<int>(context.true_sources.size()))) {
+    throw std::invalid_argument(prefix +
+                                "aggregation pi needs pi_source in [0, number of sources)");
+  }
+  communicate_ = params.at("communicate").get<bool>();
+
+  const int tau_steps = params.at("tau_steps").get<int>();
+  const double rho = params.at("rho").get<double>();
+  if (tau_steps < 1) throw std::invalid_argument(prefix + "tau_steps must be >= 1");
+  if (!(rho >= 0.0 && rho < 1.0)) throw std::invalid_argument(prefix + "rho must be in [0, 1)");
+  walk_ = RandomWalk(context.spec.kind == RobotKind::kEpuck ? 5 * tau_steps : tau_steps, rho);
+
+  weights_.goal = params.at("weight_goal").get<double>();
+  weights_.long_range = params.at("weight_long_range").get<double>();
+  weights_.short_range = params.at("weight_short_range").get<double>();
+  avoidance_range_m_ = params.at("avoidance_range_m").get<double>();
+  arrival_radius_m_ = params.at("arrival_radius_m").get<double>();
+  if (!(arrival_radius_m_ > 0.0))
+    throw std::invalid_argument(prefix + "arrival_radius_m must be > 0");
+  law_ = default_wheel_law(context.spec);
+  const double base_speed_mps = params.at("base_speed_mps").get<double>();
+  if (base_speed_mps >= 0.0) law_.base_speed_mps = base_speed_mps;
+  if (!(context.spec.wheel_base_m > 0.0))
+    throw std::invalid_argument(prefix + "wheel_base_m must be > 0");
+  odometry_ = Odometry(context.spec.wheel_base_m);
+  reset();
+}
+
+void SocialOdometryAgent::reset() {
+  rng_ = Rng(stream_seed(context_.run_seed, context_.robot_id, RandomPurpose::kController));
+  walk_.reset();
+  odometry_.reset();
+  memory_.reset();
+}
+
+AreaCrossings SocialOdometryAgent::begin_step(const SensorFrame& frame) {
+  // Messages of this frame were measured at the previous tick: use the pose from before this
+  // frame's odometry.
+  if (communicate_ && aggregation_ != Aggregation::kPerfectInformation) {
+    memory_.receive(frame.messages, context_.robot_id, odometry_.pose(), aggregation_, beta_, rng_);
+  }
+  memory_.travel(odometry_.integrate(frame.odometry_left_m, frame.odometry_right_m));
+  const AreaCrossings crossings = memory_.observe_ground(frame.ground, odometry_.position());
+  if (aggregation_ == Aggregation::kPerfectInformation) apply_oracle(frame);
+  return crossings;
+}
+
+void SocialOdometryAgent::apply_oracle(const SensorFrame& frame) {
+  if (!frame.has_true_pose) return;
+  // World point q in the odometric frame: x_odo + R(theta_odo - theta_true)(q - x_true).
+  const Pose& t = frame.true_pose;
+  const Pose& o = odometry_.pose();
+  const double a = o.theta_rad - t.theta_rad;
+  const double c = std::cos(a), s = std::sin(a);
+  auto to_odo = [&](const Vec2& q) {
+    const double dx = q.x() - t.x_m, dy = q.y() - t.y_m;
+    return Vec2(o.x_m + c * dx - s * dy, o.y_m + s * dx + c * dy);
+  };
+  memory_.set(Area::kNest, Belief{to_odo(context_.true_nest), kMaxConfidence});
+  memory_.set(
+      Area::kSource,
+      Belief{to_odo(context_.true_sources[static_cast<std::size_t>(pi_source_)]), kMaxConfidence});
+}
+
+Vec2 SocialOdometryAgent::goal_to(Area area) const {
+  return goal_towards(to_robot_frame(odometry_.pose(), memory_.belief(area).position));
+}
+
+Vec2 SocialOdometryAgent::goal_along(double direction_rad) const {
+  const double a = direction_rad - odometry_.pose().theta_rad;
+  return Vec2(std::cos(a), std::sin(a));
+}
+
+double SocialOdometryAgent::distance_to(Area area) const {
+  return (memory_.belief(area).position - odometry_.position()).norm();
+}
+
+bool SocialOdometryAgent::reached(Area area) const {
+  return memory_.knows(area) && distance_to(area) <= arrival_radius_m_;
+}
+
+std::pair<double, double> SocialOdometryAgent::drive(const Vec2& goal, const SensorFrame& frame,
+                                                     bool short_range) const {
+  const Vec2 long_range = long_range_avoidance(frame.neighbours, avoidance_range_m_);
+  const Vec2 near = short_range
+                        ? short_range_avoidance(frame.proximity, context_.spec.proximity_range_m)
+                        : Vec2::Zero();
+  return wheel_speeds(direction_vector(goal, long_range, near, weights_), law_);
+}
+
+ActuatorCommand SocialOdometryAgent::command(const SensorFrame& frame,
+                                             const std::pair<double, double>& wheels,
+                                             std::uint8_t needs, bool share_all) {
+  ActuatorCommand c;
+  c.robot_id = context_.robot_id;
+  c.tick = frame.tick;
+  c.left_mps = wheels.first;
+  c.right_mps = wheels.second;
+  if (communicate_ && aggregation_ != Aggregation::kPerfectInformation) {
+    memory_.compose(needs, share_all, odometry_.pose(), frame.neighbours,
+                    context_.spec.payload_bytes, c.message);
+    c.broadcast = !c.message.empty();
+  }
+  return c;
+}
+
+std::uint8_t SocialOdometryAgent::missing() const {
+  std::uint8_t needs = 0;
+  if (!memory_.knows(Area::kNest)) needs |= kNeedNest;
+  if (!memory_.knows(Area::kSource)) needs |= kNeedSource;
+  return needs;
+}
+
+void SocialOdometryAgent::fill_telemetry(Telemetry& out, const char* state,
+                                         std::uint32_t round_trips) const {
+  out.state = state;
+  out.has_odometry = true;
+  out.odometry_pose = odometry_.pose();
+  out.estimates.resize(2);
+  for (Area area : {Area::kNest, Area::kSource}) {
+    AreaEstimate& e = out.estimates[static_cast<std::size_t>(area)];
+    const Belief b = memory_.belief(area);
+    e.area = to_string(area);
+    e.x_m = b.position.x();
+    e.y_m = b.position.y();
+    e.confidence = b.confidence;
+  }
+  out.round_trips = round_trips;
+}
+
+}  // namespace swarm
