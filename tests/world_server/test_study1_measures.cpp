@@ -115,7 +115,7 @@ TEST_CASE("the recorder counts commitment, switches, round trips and nest error 
     world.step();
     recorder.observe(world, CommStats{}, {t < 12 ? to_source0 : to_source1, robot1});
   }
-  const nlohmann::json s = recorder.finish(1.0);
+  const nlohmann::json s = recorder.finish(1.0, world, {to_source1, robot1});
   CHECK(s["committed_final"] == nlohmann::json::array({0, 1}));
   CHECK(s["uncommitted_final"] == 1);
   CHECK(s["switches"] == 1);

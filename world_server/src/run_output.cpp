@@ -269,7 +269,9 @@ void RunRecorder::write_row(const World& world) {
   ticks_in_second_ = 0;
 }
 
-nlohmann::json RunRecorder::finish(double wall_time_s, const nlohmann::json& extra) {
+nlohmann::json RunRecorder::finish(double wall_time_s, const World& world,
+                                   const std::vector<Telemetry>& telemetry,
+                                   const RunFaults& faults, const nlohmann::json& extra) {
   const Tick ticks = ticks_seen_ > 0 ? ticks_seen_ - 1 : 0;  // observations include tick 0
   const double robots = static_cast<double>(scenario_.robots.count);
   nlohmann::json s;
@@ -298,6 +300,14 @@ nlohmann::json RunRecorder::finish(double wall_time_s, const nlohmann::json& ext
       nest_error_robots_ ? nest_error_sum_m_ / static_cast<double>(nest_error_robots_) : 0.0;
   s["nest_error_robots"] = nest_error_robots_;
   s["switches"] = switches_;
+  s["items_grabbed"] = world.item_stats().grabbed;
+  std::map<std::string, int> states;
+  for (const Telemetry& t : telemetry) ++states[t.state];
+  s["states_final"] = states;
+  s["rejected_samples"] = faults.rejected_samples;
+  s["robots_lost"] = faults.robots_lost;
+  s["missed_commands"] = faults.missed_commands;
+  s["ticks_without_deliveries"] = faults.ticks_without_deliveries;
   for (auto& [k, v] : extra.items()) s[k] = v;
   if (!out_dir_.empty()) {
     timeseries_.close();

@@ -1,7 +1,6 @@
 #include "swarm/world/simulation.h"
 
 #include <chrono>
-#include <map>
 #include <stdexcept>
 
 #include "swarm/comm/comm_model.h"
@@ -90,15 +89,7 @@ nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& option
 
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  nlohmann::json extra;
-  extra["threads"] = pool.size();
-  const ItemStats& items = world.item_stats();
-  extra["items_retrieved"] = items.retrieved;
-  extra["items_grabbed"] = items.grabbed;
-  std::map<std::string, int> state_counts;
-  for (const auto& t : telemetry) ++state_counts[t.state];
-  extra["states_final"] = state_counts;
-  return recorder.finish(wall, extra);
+  return recorder.finish(wall, world, telemetry, RunFaults{}, {{"threads", pool.size()}});
 }
 
 }  // namespace swarm

@@ -256,19 +256,15 @@ class DistributedWorld {
     phase_ = 2;
     publish_status(world_.tick());
     const double wall = std::chrono::duration<double>(Clock::now() - start).count();
-    nlohmann::json extra;
-    extra["threads"] = 1;
-    extra["items_retrieved"] = world_.item_stats().retrieved;
-    extra["items_grabbed"] = world_.item_stats().grabbed;
-    std::map<std::string, int> state_counts;
-    for (const auto& tm : telemetry_) ++state_counts[tm.state];
-    extra["states_final"] = state_counts;
-    extra["rejected_samples"] = rejected_;
-    extra["robots_lost"] = robots_lost_;
-    extra["missed_commands"] = missed_commands_;
-    extra["ticks_without_deliveries"] = ticks_without_deliveries_;
-    extra["time_to_first_tick_s"] = std::chrono::duration<double>(first_tick - start).count();
-    const nlohmann::json summary = recorder.finish(wall, extra);
+    RunFaults faults;
+    faults.rejected_samples = rejected_;
+    faults.robots_lost = robots_lost_;
+    faults.missed_commands = missed_commands_;
+    faults.ticks_without_deliveries = ticks_without_deliveries_;
+    const nlohmann::json extra = {
+        {"threads", 1},
+        {"time_to_first_tick_s", std::chrono::duration<double>(first_tick - start).count()}};
+    const nlohmann::json summary = recorder.finish(wall, world_, telemetry_, faults, extra);
     spdlog::info("finished {} ticks in {:.2f} s; trajectory_hash {}", world_.tick(), wall,
                  summary["trajectory_hash"].get<std::string>());
     // Give agents a moment to see the finished status before the participant goes away.

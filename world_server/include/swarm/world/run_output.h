@@ -40,6 +40,15 @@ int committed_source(const Telemetry& telemetry, const Pose& true_pose,
 /// negative when it has no nest estimate (or no odometric pose).
 double nest_error(const Telemetry& telemetry, const Pose& true_pose, const Vec2& nest);
 
+/// What the distributed shell counts of faults; all zero in process, so both runs write the same
+/// summary fields.
+struct RunFaults {
+  nlohmann::json rejected_samples = nlohmann::json::object();  ///< dropped samples by reason
+  std::vector<RobotId> robots_lost;          ///< robots whose agent was declared lost
+  std::uint64_t missed_commands = 0;         ///< live robots' commands missing at a deadline
+  std::uint64_t ticks_without_deliveries = 0;  ///< ticks stepped without the bridge's deliveries
+};
+
 /// Accumulates swarm metrics tick by tick and writes the run directory: scenario.resolved.yaml,
 /// summary.json, timeseries.csv, switches.csv and, when recording, recording.csv and
 /// recording_items.csv.
@@ -53,8 +62,11 @@ class RunRecorder {
   /// Telemetry comes from the controllers' last step, which sensed the poses of the previous
   /// observation: commitment and nest error map estimates to the world with those poses.
   void observe(const World& world, const CommStats& comm, const std::vector<Telemetry>& telemetry);
-  /// Builds summary.json (scalar fields plus `extra`), writes it and closes every file.
-  nlohmann::json finish(double wall_time_s, const nlohmann::json& extra = {});
+  /// Builds summary.json (metrics, the final world and telemetry, `faults`, then `extra`),
+  /// writes it and closes every file.
+  nlohmann::json finish(double wall_time_s, const World& world,
+                        const std::vector<Telemetry>& telemetry, const RunFaults& faults = {},
+                        const nlohmann::json& extra = {});
   /// The trajectory hash so far.
   std::string trajectory_hash() const { return hash_.hex(); }
 
