@@ -1,4 +1,33 @@
 # The `swarm` command line (build/bin/swarm).
 find_package(CLI11 REQUIRED)
-add_executable(swarm swarm_main.cpp)
-target_link_libraries(swarm PRIVATE swarm::world_server CLI11::CLI11 swarm_warnings)
+find_package(yaml-cpp REQUIRED)
+add_executable(swarm swarm_main.cpp experiment.cpp launch.cpp)
+# swarm launch starts these from its own directory.
+add_dependencies(swarm world_server comm_bridge robot_agent)
+target_link_libraries(swarm PRIVATE swarm::world_server CLI11::CLI11 yaml-cpp swarm_warnings)
+
+# `swarm plot` and `swarm render` run tools/plots/swarm_plot.py with a Python 3 that has numpy,
+# matplotlib and PyYAML: the first such interpreter found here (SWARM_PYTHON overrides, at
+# configure time or in the environment at run time).
+set(SWARM_PYTHON "" CACHE FILEPATH "Python 3 with numpy, matplotlib and PyYAML (swarm plot)")
+if(NOT SWARM_PYTHON)
+  find_program(_swarm_python_path python3)
+  foreach(candidate ${_swarm_python_path} /usr/bin/python3 /usr/local/bin/python3)
+    execute_process(COMMAND ${candidate} -c "import numpy, matplotlib, yaml"
+                    RESULT_VARIABLE _swarm_python_rc OUTPUT_QUIET ERROR_QUIET)
+    if(_swarm_python_rc EQUAL 0)
+      set(SWARM_PYTHON ${candidate} CACHE FILEPATH "Python 3 with numpy, matplotlib and PyYAML" FORCE)
+      break()
+    endif()
+  endforeach()
+  if(NOT SWARM_PYTHON)
+    message(WARNING "No Python 3 with numpy, matplotlib and PyYAML found: swarm plot/render "
+                    "will try python3 (set SWARM_PYTHON)")
+  endif()
+endif()
+set(_swarm_python_run ${SWARM_PYTHON})
+if(NOT _swarm_python_run)
+  set(_swarm_python_run python3)
+endif()
+target_compile_definitions(swarm PRIVATE SWARM_PLOTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/plots"
+                                         SWARM_PYTHON="${_swarm_python_run}")

@@ -19,6 +19,8 @@
 
 #include "swarm/world/scenario.h"
 #include "swarm/world/simulation.h"
+#include "experiment.h"
+#include "launch.h"
 
 namespace fs = std::filesystem;
 extern char** environ;
@@ -141,7 +143,7 @@ int cmd_bench(const std::string& scenario, const std::string& robots, const std:
   std::printf("benchmark: %s, %.0f s simulated per run, median of %d\n", scenario.c_str(), duration,
               repeat);
   std::printf("%8s %8s %16s %12s %14s %16s\n", "robots", "threads", "robot_steps/s", "real_time_x",
-              "peak_rss_MiB", "rss_per_robot_KiB");
+              "peak_rss_MiB", "KiB_per_robot");
   nlohmann::json rows = nlohmann::json::array();
   for (int n : parse_list(robots)) {
     for (int k : parse_list(threads)) {
@@ -172,6 +174,59 @@ int cmd_bench(const std::string& scenario, const std::string& robots, const std:
       rows.push_back({{"robots", n}, {"threads", k}, {"robot_steps_per_s", median},
                       {"real_time_factor", rtf}, {"peak_rss_mib", rss / 1024.0}});
     }
+  }
+  fs::remove_all(tmp);
+  if (!json_out.empty()) std::ofstream(json_out) << rows.dump(2) << "\n";
+  return 0;
+}
+
+// Distributed runs (swarm launch) of each agent count: ticks/s once running, robot-steps/s,
+// time from launch to the first tick, resident memory per agent process.
+int cmd_bench_launch(const std::string& scenario, const std::string& agents, double duration,
+                     int domain, const std::string& json_out) {
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  const fs::path tmp = fs::temp_directory_path() / ("swarm-bench-launch-" + std::to_string(getpid()));
+  std::printf("distributed benchmark: %s, %.0f s simulated per run, DDS domain %d\n",
+              scenario.c_str(), duration, domain);
+  std::printf("%8s %10s %16s %14s %18s %18s %10s\n", "agents", "ticks/s", "robot_steps/s",
+              "first_tick_s", "agent_rss_mean_MiB", "agent_rss_max_MiB", "missed");
+  nlohmann::json rows = nlohmann::json::array();
+  for (int n : parse_list(agents)) {
+    const fs::path out = tmp / std::to_string(n);
+    long ignored = 0;
+    const int rc = run_child({self, "launch", scenario, "--out", out.string(), "--domain",
+                              std::to_string(domain), "--set", "robots.count=" + std::to_string(n),
+                              "--set", "duration_s=" + std::to_string(duration)},
+                             ignored);
+    if (rc != 0) {
+      std::fprintf(stderr, "bench: launch of %d agents failed (exit %d); logs kept in %s\n", n, rc,
+                   out.c_str());
+      return 1;
+    }
+    std::ifstream sf(out / "summary.json");
+    const nlohmann::json s = nlohmann::json::parse(sf);
+    std::ifstream lf(out / "launch.json");
+    const nlohmann::json l = nlohmann::json::parse(lf);
+    double rss_sum = 0, rss_max = 0;
+    int count = 0;
+    for (auto& [name, p] : l["processes"].items()) {
+      if (name.rfind("robot_agent_", 0) != 0) continue;
+      const double mib = p["max_rss_kib"].get<double>() / 1024.0;
+      rss_sum += mib;
+      rss_max = std::max(rss_max, mib);
+      ++count;
+    }
+    const double first = s["time_to_first_tick_s"].get<double>();
+    const double running = std::max(1e-9, s["wall_time_s"].get<double>() - first);
+    const double tps = s["ticks"].get<double>() / running;
+    const double rss_mean = count ? rss_sum / count : 0.0;
+    std::printf("%8d %10.1f %16.0f %14.2f %18.1f %18.1f %10llu\n", n, tps, tps * n, first, rss_mean,
+                rss_max, s["missed_commands"].get<unsigned long long>());
+    std::fflush(stdout);
+    rows.push_back({{"agents", n}, {"ticks_per_s", tps}, {"robot_steps_per_s", tps * n},
+                    {"time_to_first_tick_s", first}, {"agent_rss_mean_mib", rss_mean},
+                    {"agent_rss_max_mib", rss_max},
+                    {"missed_commands", s["missed_commands"]}});
   }
   fs::remove_all(tmp);
   if (!json_out.empty()) std::ofstream(json_out) << rows.dump(2) << "\n";
@@ -213,15 +268,32 @@ int main(int argc, char** argv) {
   bench->add_option("--repeat", bench_repeat, "Runs per configuration (median reported)")
       ->capture_default_str();
   bench->add_option("--json", bench_json, "Also write the figures to this JSON file");
+  std::string bench_launch;
+  int bench_domain = 50;
+  bench->add_option("--launch", bench_launch,
+                    "Instead: distributed runs (swarm launch) of these agent counts, e.g. 10,50,100");
+  bench->add_option("--domain", bench_domain, "DDS domain of the distributed runs")
+      ->capture_default_str();
+
+  swarm::ExperimentCommands experiment_commands;
+  experiment_commands.add_to(app);
+  swarm::LaunchCommand launch_command;
+  launch_command.add_to(app);
 
   CLI11_PARSE(app, argc, argv);
   try {
+    if (const auto rc = experiment_commands.run()) return *rc;
+    if (const auto rc = launch_command.run()) return *rc;
     if (*run) return cmd_run(run_args, out, threads, record);
     if (*check) {
       std::cout << swarm::to_yaml(check_args.load());
       return 0;
     }
     if (*bench) {
+      if (!bench_launch.empty()) {
+        return cmd_bench_launch(bench_scenario, bench_launch, bench_duration, bench_domain,
+                                bench_json);
+      }
       return cmd_bench(bench_scenario, bench_robots, bench_threads, bench_duration, bench_repeat,
                        bench_json);
     }

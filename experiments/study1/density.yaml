@@ -1,0 +1,18 @@
+# Study 1, density (spec/behaviours.md section 6): one painted source at a distance drawn in
+# [3, 8] m, 2 to 40 robots per metre of path (N = density x distance, 6 to 320 robots), the
+# mechanisms HS, RS, WA and PI, 100 trials per density and mechanism with the same seeds across
+# mechanisms. Measures: round trips per unit time, error of the nest estimate.
+# Run: swarm experiment experiments/study1/density.yaml --out runs/density && swarm plot runs/density
+name: density
+scenario: ../../scenarios/study1/density.yaml
+seed: 1
+replications: 100
+grid:
+  $density_per_m: [2, 4, 6, 8, 10, 15, 20, 25, 30, 35, 40]
+  controller.params.aggregation: [hs, rs, wa, pi]
+draw:
+  # Drawn per trial from its seed: trial k has the same distance for every density and mechanism.
+  sources[0].distance_m: {uniform: [3, 8], decimals: 2}
+derive:
+  robots.count: round($density_per_m * sources[0].distance_m)
+quick: {replications: 2, duration_s: 60}

@@ -1,0 +1,16 @@
+# Study 1, items, congestion (spec/behaviours.md section 6): one source of items at 6.5 m with
+# infinite quality (a grabbed item is replaced at once, so only congestion limits the swarm),
+# 5 to 23 robots per metre of path (N = density x 6.5 m). The spec gives no trial count for the
+# item experiments: 50 trials per density and mechanism.
+name: items_congestion
+scenario: ../../scenarios/study1/items_congestion.yaml
+seed: 1
+replications: 50
+set:
+  sources[0].distance_m: 6.5
+grid:
+  $density_per_m: [5, 8, 11, 14, 17, 20, 23]
+  controller.params.aggregation: [hs, rs, wa]
+derive:
+  robots.count: round($density_per_m * sources[0].distance_m)
+quick: {replications: 2, duration_s: 60}

@@ -1,0 +1,312 @@
+// The distributed run as users run it: world server, comm bridge and agent processes over
+// Fast DDS, each test on its own DDS domain, loopback only. Every process a test starts is
+// stopped by pid when the test ends.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+
+extern char** environ;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::string bin(const std::string& name) { return std::string(SWARM_BIN_DIR) + "/" + name; }
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  REQUIRE(in);
+  return nlohmann::json::parse(in);
+}
+
+// Processes started by one test, on one DDS domain, in one temporary directory.
+class Processes {
+ public:
+  explicit Processes(int domain) : domain_(domain) {
+    char tmpl[] = "/tmp/swarm-dist-XXXXXX";
+    dir_ = mkdtemp(tmpl);
+  }
+  ~Processes() {
+    for (auto& [pid, name] : pids_) kill(pid, SIGKILL);
+    for (auto& [pid, name] : pids_) waitpid(pid, nullptr, 0);
+    if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) {
+      // nothing to clean, or the tool is missing: either way nothing of ours is left running
+    }
+    fs::remove_all(dir_);
+  }
+  const fs::path& dir() const { return dir_; }
+  std::string domain() const { return std::to_string(domain_); }
+
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(dir_ / name) << text;
+    return (dir_ / name).string();
+  }
+
+  pid_t start(const std::string& name, std::vector<std::string> argv) {
+    std::vector<char*> cargs;
+    for (auto& a : argv) cargs.push_back(a.data());
+    cargs.push_back(nullptr);
+    const std::string log = (dir_ / (name + ".out")).string();
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    pid_t pid = 0;
+    const int rc = posix_spawn(&pid, cargs[0], &actions, nullptr, cargs.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    REQUIRE(rc == 0);
+    pids_[pid] = name;
+    return pid;
+  }
+
+  pid_t start_world(const std::string& scenario, const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args = {bin("world_server"), scenario, "--out", (dir_ / "run").string(),
+                                     "--domain", domain(), "--log", (dir_ / "world.log").string(),
+                                     "--join-timeout", "60"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return world_ = start("world", args);
+  }
+  pid_t start_bridge() {
+    return start("bridge", {bin("comm_bridge"), "--domain", domain(), "--log",
+                            (dir_ / "bridge.log").string()});
+  }
+  pid_t start_agent(int id, const std::vector<std::string>& extra = {}) {
+    const std::string name = "agent" + std::to_string(id) + "-" + std::to_string(++agents_started_);
+    std::vector<std::string> args = {bin("robot_agent"), "--id", std::to_string(id), "--domain",
+                                     domain(), "--log", (dir_ / (name + ".log")).string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return start(name, args);
+  }
+
+  // Waits for a process to exit; its exit code, or -1 on timeout.
+  int wait(pid_t pid, double timeout_s) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < deadline) {
+      int status = 0;
+      if (waitpid(pid, &status, WNOHANG) == pid) {
+        pids_.erase(pid);
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return -1;
+  }
+  int wait_world(double timeout_s = 120) { return wait(world_, timeout_s); }
+
+  // The world's tick from its status file (-1 before it runs).
+  long tick() const {
+    std::ifstream in(dir_ / "run" / "status.json");
+    if (!in) return -1;
+    const auto s = nlohmann::json::parse(in, nullptr, false);
+    if (s.is_discarded() || s.value("phase", "") == "waiting") return -1;
+    return s.value("tick", -1L);
+  }
+  bool wait_for_tick(long t, double timeout_s = 60) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < deadline) {
+      if (tick() >= t) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
+  bool wait_for_log(const std::string& text, double timeout_s = 30) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < deadline) {
+      if (slurp(dir_ / "world.log").find(text) != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  }
+  nlohmann::json summary() const { return read_json(dir_ / "run" / "summary.json"); }
+
+ private:
+  int domain_;
+  fs::path dir_;
+  std::map<pid_t, std::string> pids_;
+  pid_t world_ = 0;
+  int agents_started_ = 0;
+};
+
+std::string small_scenario(int robots, double duration_s, const std::string& extra = "") {
+  return "seed: 11\nduration_s: " + std::to_string(duration_s) + "\nrobots: {count: " +
+         std::to_string(robots) +
+         ", placement: {radius_m: 1.2}}\narena: {shape: circle, radius_m: 2}\n" + extra;
+}
+
+// Processes of ours still alive whose command line names `domain_flag`.
+int processes_on_domain(const std::string& domain) {
+  int count = 0;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string pid = entry.path().filename();
+    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(entry.path() / "cmdline");
+    std::string cmd((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (auto& c : cmd) c = c == '\0' ? ' ' : c;
+    const bool ours = cmd.find("world_server") != std::string::npos ||
+                      cmd.find("robot_agent") != std::string::npos ||
+                      cmd.find("comm_bridge") != std::string::npos;
+    if (ours && cmd.find("--domain " + domain + " ") != std::string::npos) ++count;
+  }
+  return count;
+}
+
+}  // namespace
+
+TEST_CASE("in-process and distributed runs of a 5-robot, 300-tick scenario give the same trajectory",
+          "[distributed][parity]") {
+  Processes p(31);
+  const std::string sc = p.write("parity.yaml", small_scenario(5, 30.0,
+                                                               "comm: {collisions: probabilistic}\n"));
+  const std::string in_process = (p.dir() / "in_process").string();
+  REQUIRE(std::system((bin("swarm") + " run " + sc + " --out " + in_process + " >/dev/null").c_str()) == 0);
+  const std::string launched = (p.dir() / "launched").string();
+  REQUIRE(std::system((bin("swarm") + " launch " + sc + " --domain " + p.domain() + " --out " +
+                       launched + " >/dev/null 2>&1").c_str()) == 0);
+  const auto a = read_json(fs::path(in_process) / "summary.json");
+  const auto b = read_json(fs::path(launched) / "summary.json");
+  REQUIRE(a["ticks"] == 300);
+  REQUIRE(b["trajectory_hash"] == a["trajectory_hash"]);
+  REQUIRE(b["missed_commands"] == 0);
+  // Every metric but timing is the same.
+  for (auto& [key, value] : a.items()) {
+    if (key == "wall_time_s" || key == "robot_steps_per_s" || key == "real_time_factor" ||
+        key == "time_to_first_tick_s") {
+      continue;
+    }
+    INFO(key);
+    CHECK(b[key] == value);
+  }
+  CHECK(slurp(fs::path(launched) / "timeseries.csv") == slurp(fs::path(in_process) / "timeseries.csv"));
+}
+
+TEST_CASE("a 10-agent launch runs to the end and every process it started is gone afterwards",
+          "[distributed]") {
+  Processes p(32);
+  const std::string sc = p.write("ten.yaml", small_scenario(10, 20.0));
+  const std::string out = (p.dir() / "launched").string();
+  const int rc = std::system((bin("swarm") + " launch " + sc + " --domain " + p.domain() + " --out " +
+                              out + " >/dev/null 2>&1").c_str());
+  REQUIRE(rc == 0);
+  const auto s = read_json(fs::path(out) / "summary.json");
+  REQUIRE(s["ticks"] == 200);
+  REQUIRE(s["robots"] == 10);
+  REQUIRE(s["robots_lost"].empty());
+  for (int r = 0; r < 10; ++r) REQUIRE(fs::exists(fs::path(out) / "logs" / ("robot_agent_" + std::to_string(r) + ".log")));
+  REQUIRE(fs::exists(fs::path(out) / "logs" / "world_server.log"));
+  REQUIRE(fs::exists(fs::path(out) / "logs" / "comm_bridge.log"));
+  REQUIRE(processes_on_domain(p.domain()) == 0);
+}
+
+TEST_CASE("a killed agent is reported lost, the run finishes, and a restarted agent rejoins",
+          "[distributed][faults]") {
+  Processes p(33);
+  const std::string sc = p.write("kill.yaml", small_scenario(6, 150.0));
+  p.start_world(sc, {"--lease", "1.5"});
+  p.start_bridge();
+  std::vector<pid_t> agents;
+  for (int r = 0; r < 6; ++r) agents.push_back(p.start_agent(r, {"--lease", "1.5"}));
+  REQUIRE(p.wait_for_tick(100));
+  const long killed_at = p.tick();
+  kill(agents[3], SIGKILL);
+  REQUIRE(p.wait(agents[3], 5) == 128 + SIGKILL);
+  REQUIRE(p.wait_for_log("robot 3 lost at tick"));
+  const std::string log = slurp(p.dir() / "world.log");
+  const auto at = log.find("robot 3 lost at tick ");
+  const long lost_at = std::stol(log.substr(at + std::string("robot 3 lost at tick ").size()));
+  CHECK((lost_at - killed_at) * 0.1 <= 2.0);  // within 2 s of simulated stepping
+  p.start_agent(3, {"--lease", "1.5"});
+  REQUIRE(p.wait_for_log("robot 3 rejoined"));
+  REQUIRE(p.wait_world() == 0);
+  const auto s = p.summary();
+  REQUIRE(s["ticks"] == 1500);
+  REQUIRE(s["robots_lost"] == nlohmann::json::array({3}));
+  // No tick is missing from the time series: one row per second, 0..150.
+  std::ifstream ts(p.dir() / "run" / "timeseries.csv");
+  std::string line;
+  std::getline(ts, line);
+  int rows = 0;
+  while (std::getline(ts, line)) {
+    REQUIRE(std::stod(line.substr(0, line.find(','))) == Approx(rows));
+    ++rows;
+  }
+  REQUIRE(rows == 151);
+}
+
+TEST_CASE("a stopped agent makes the world step at the deadline and count the missed commands",
+          "[distributed][faults]") {
+  Processes p(34);
+  const std::string sc = p.write("stop.yaml", small_scenario(4, 100.0, "clock: {step_deadline_s: 0.2}\n"));
+  p.start_world(sc);
+  p.start_bridge();
+  std::vector<pid_t> agents;
+  for (int r = 0; r < 4; ++r) agents.push_back(p.start_agent(r));
+  REQUIRE(p.wait_for_tick(50));
+  kill(agents[1], SIGSTOP);
+  const long stopped_at = p.tick();
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  const long after = p.tick();
+  kill(agents[1], SIGCONT);
+  CHECK(after > stopped_at + 5);  // the world kept stepping without robot 1
+  REQUIRE(p.wait_world() == 0);
+  const auto s = p.summary();
+  REQUIRE(s["ticks"] == 1000);
+  REQUIRE(s["missed_commands"].get<int>() >= 1);
+}
+
+TEST_CASE("a second agent with a live id is refused, and a NaN speed is counted as rejected",
+          "[distributed][faults]") {
+  Processes p(35);
+  const std::string sc = p.write("refuse.yaml", small_scenario(3, 100.0));
+  p.start_world(sc);
+  p.start_bridge();
+  p.start_agent(0);
+  p.start_agent(1, {"--fault-nan-at-tick", "40"});
+  p.start_agent(2);
+  REQUIRE(p.wait_for_tick(20));
+  const pid_t second = p.start_agent(2);
+  REQUIRE(p.wait(second, 20) == 3);
+  REQUIRE(p.wait_for_log("refused a second agent"));
+  REQUIRE_THAT(slurp(p.dir() / "agent2-4.log"), Catch::Contains("already driven by a live agent"));
+  REQUIRE(p.wait_world() == 0);
+  const auto s = p.summary();
+  REQUIRE(s["rejected_samples"]["non_finite_speed"] == 1);
+  REQUIRE(s["robots_lost"].empty());
+}
+
+TEST_CASE("without the comm bridge the world goes on and counts the ticks without deliveries",
+          "[distributed][faults]") {
+  Processes p(36);
+  const std::string sc = p.write("bridge.yaml", small_scenario(4, 100.0, "clock: {step_deadline_s: 0.2}\n"));
+  p.start_world(sc, {"--lease", "1.5"});
+  const pid_t bridge = p.start_bridge();
+  for (int r = 0; r < 4; ++r) p.start_agent(r, {"--lease", "1.5"});
+  REQUIRE(p.wait_for_tick(100));
+  kill(bridge, SIGKILL);
+  REQUIRE(p.wait(bridge, 5) == 128 + SIGKILL);
+  REQUIRE(p.wait_world() == 0);
+  const auto s = p.summary();
+  REQUIRE(s["ticks"] == 1000);
+  REQUIRE(s["ticks_without_deliveries"].get<int>() >= 1);
+  REQUIRE(s["ticks_without_deliveries"].get<int>() < 1000);
+  REQUIRE(s["messages_delivered"].get<int>() > 0);
+}

@@ -1,0 +1,102 @@
+#pragma once
+// The experiment runner: expands an experiment file (scenario, conditions, grid, replications)
+// into seeded runs, runs them as `swarm run` child processes on J workers, resumes an
+// interrupted sweep and writes results.csv; and the `plot` / `render` commands, which hand a
+// run or experiment directory to the Python scripts of tools/plots. Format: docs/experiments.md.
+
+#include <CLI/CLI.hpp>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace swarm {
+
+/// A per-replication random value of an override: uniform in [low, high], drawn from the seed.
+struct DrawSpec {
+  std::string key;    ///< scenario key path, e.g. "sources[0].distance_m"
+  double low = 0.0;   ///< lower bound
+  double high = 1.0;  ///< upper bound
+  int decimals = 3;   ///< the value is rounded to this many decimals
+};
+
+/// One named condition: its own scenario file and overrides.
+struct ConditionSpec {
+  std::string name;                                      ///< e.g. "SS"
+  std::string scenario;                                  ///< scenario path, empty: the experiment's
+  std::vector<std::pair<std::string, std::string>> set;  ///< overrides (key path, YAML value)
+};
+
+/// An experiment file as written (docs/experiments.md), paths resolved.
+struct Experiment {
+  std::string file;                                      ///< the experiment file
+  std::string name;                                      ///< name (default: the file's stem)
+  std::string description;                               ///< free text
+  std::string scenario;                                  ///< default scenario path, resolved
+  std::uint64_t base_seed = 1;                           ///< run seed = base_seed + replication
+  int replications = 1;                                  ///< runs per condition
+  std::vector<std::pair<std::string, std::string>> set;  ///< overrides of every run
+  std::vector<ConditionSpec> conditions;                 ///< named conditions (may be empty)
+  /// Grid keys (scenario key paths, or `$name` variables) and their values, file order.
+  std::vector<std::pair<std::string, std::vector<std::string>>> grid;
+  std::vector<DrawSpec> draws;                              ///< per-replication draws
+  std::vector<std::pair<std::string, std::string>> derive;  ///< key path = expression
+  int quick_replications = 2;                               ///< replications under --quick
+  double quick_duration_s = 60.0;                           ///< duration under --quick, s
+};
+
+/// One run of an expanded experiment.
+struct PlannedRun {
+  std::string id;           ///< run id: "c<condition index>-r<replication>", e.g. c003-r0042
+  std::string scenario;     ///< scenario file
+  int condition_index = 0;  ///< index of the (condition, grid point) pair, 0-based
+  int replication = 0;      ///< replication index, 0-based
+  std::uint64_t seed = 0;   ///< run seed
+  /// Condition columns of results.csv: condition name, grid values, drawn and derived values.
+  std::vector<std::pair<std::string, std::string>> columns;
+  std::vector<std::string> sets;  ///< the --set arguments of `swarm run`, in order
+};
+
+/// Loads an experiment file; throws std::runtime_error naming the file and the problem.
+Experiment load_experiment(const std::string& path);
+
+/// Expands `experiment` into runs, in run-id order; `quick` applies the quick settings.
+std::vector<PlannedRun> expand_experiment(const Experiment& experiment,
+                                          std::optional<int> replications, bool quick);
+
+/// Options of `swarm experiment`.
+struct ExperimentOptions {
+  std::string file;                 ///< experiment file
+  std::string out_dir;              ///< experiment directory
+  int jobs = 0;                     ///< parallel runs; 0: one per core
+  std::optional<int> replications;  ///< overrides the file's replication count
+  bool quick = false;               ///< smoke pass: few replications, short runs
+  bool dry_run = false;             ///< print the plan, run nothing
+};
+
+/// Runs (or resumes) an experiment; returns the exit code (0 when every run succeeded).
+int run_experiment(const ExperimentOptions& options);
+
+/// Writes `out_dir`/results.csv from the run directories of `runs`; returns the rows written.
+int write_results(const std::string& out_dir, const std::vector<PlannedRun>& runs);
+
+/// The `experiment`, `plot` and `render` subcommands of the `swarm` command line.
+class ExperimentCommands {
+ public:
+  /// Registers the subcommands on `app`.
+  void add_to(CLI::App& app);
+  /// Runs the parsed subcommand; empty when none of these was chosen.
+  std::optional<int> run() const;
+
+ private:
+  CLI::App* experiment_ = nullptr;
+  CLI::App* plot_ = nullptr;
+  CLI::App* render_ = nullptr;
+  ExperimentOptions options_;
+  std::string plot_dir_;
+  std::string render_dir_;
+  std::vector<double> render_at_s_;
+};
+
+}  // namespace swarm

@@ -1,0 +1,234 @@
+#include "launch.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "swarm/world/run_output.h"
+#include "swarm/world/scenario.h"
+
+extern char** environ;
+
+namespace swarm {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+volatile sig_atomic_t g_interrupted = 0;
+
+// Starts `argv` with stdout and stderr appended to `log`; returns its pid (throws on failure).
+pid_t spawn_logged(const std::vector<std::string>& argv, const std::string& log) {
+  std::vector<char*> cargs;
+  for (const auto& a : argv) cargs.push_back(const_cast<char*>(a.c_str()));
+  cargs.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, cargs[0], &actions, nullptr, cargs.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) throw std::runtime_error("cannot start " + argv[0] + ": " + std::strerror(rc));
+  return pid;
+}
+
+// Prints the run's progress from the world server's status.json.
+void show_progress(const fs::path& status_file, bool tty, Clock::time_point start) {
+  std::ifstream in(status_file);
+  if (!in) return;
+  nlohmann::json s = nlohmann::json::parse(in, nullptr, false);
+  if (s.is_discarded()) return;
+  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  char line[200];
+  if (s.value("phase", "") == "waiting") {
+    std::snprintf(line, sizeof line, "waiting for agents: %d/%d joined (%.0f s)",
+                  s.value("robots_joined", 0), s.value("robots_expected", 0), elapsed);
+  } else {
+    const double tick = s.value("tick", 0.0), total = std::max(1.0, s.value("ticks_total", 1.0));
+    const int width = 30;
+    std::string bar(static_cast<std::size_t>(tick / total * width), '#');
+    bar.resize(width, '.');
+    std::snprintf(line, sizeof line, "%s [%s] %3.0f%% tick %.0f/%.0f", s.value("phase", "").c_str(),
+                  bar.c_str(), 100 * tick / total, tick, total);
+  }
+  if (tty) {
+    std::fprintf(stderr, "\r%-78s", line);
+  } else {
+    std::fprintf(stderr, "%s\n", line);
+  }
+}
+
+}  // namespace
+
+void LaunchCommand::add_to(CLI::App& app) {
+  command_ = app.add_subcommand(
+      "launch", "Distributed run on this machine: world server, comm bridge, one agent per robot");
+  command_->add_option("scenario", scenario_, "Scenario file (YAML)")->required();
+  command_->add_option("--set", sets_, "Override a scenario value: key.path=value (repeatable)");
+  command_->add_option("--seed", seed_, "Run seed (same as --set seed=N)");
+  command_->add_option("--out", out_, "Run directory (default runs/<scenario>-seed<N>-launch)");
+  command_->add_option("--domain", domain_, "DDS domain id (default $SWARM_DOMAIN or 0)");
+  command_->add_option("--join-timeout", join_timeout_s_, "Seconds to wait for every agent")
+      ->capture_default_str();
+  command_->add_option("--lease", lease_s_, "Participant lease in seconds: a dead agent is "
+                                            "declared lost after it")
+      ->capture_default_str();
+}
+
+std::optional<int> LaunchCommand::run() {
+  if (!command_ || !*command_) return std::nullopt;
+  std::vector<std::string> sets = sets_;
+  if (seed_) sets.push_back("seed=" + std::to_string(*seed_));
+  const Scenario sc = load_scenario(scenario_, sets);  // errors exit 2 before anything starts
+  const std::string out =
+      out_.empty() ? "runs/" + fs::path(scenario_).stem().string() + "-seed" + std::to_string(sc.seed) +
+                         "-launch"
+                   : out_;
+  int domain = domain_;
+  if (domain < 0) domain = std::getenv("SWARM_DOMAIN") ? std::atoi(std::getenv("SWARM_DOMAIN")) : 0;
+  make_run_dir(out + "/logs");
+  fs::remove(fs::path(out) / "status.json");
+
+  const fs::path bin = fs::read_symlink("/proc/self/exe").parent_path();
+  const std::string dom = std::to_string(domain), lease = std::to_string(lease_s_);
+  const std::string logs = out + "/logs/";
+
+  // Stale shared-memory segments of killed runs would otherwise pile up in /dev/shm.
+  if (system("fastdds shm clean >/dev/null 2>&1") != 0) {
+    std::fprintf(stderr, "launch: 'fastdds shm clean' failed (is fastdds-tools installed?)\n");
+  }
+
+  struct sigaction sa {};
+  sa.sa_handler = [](int) { g_interrupted = 1; };
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  std::map<pid_t, std::string> children;
+  nlohmann::json processes = nlohmann::json::object();  // name -> exit code and peak memory
+  auto reap = [&](int flags) {
+    int status = 0;
+    rusage usage{};
+    const pid_t pid = wait4(-1, &status, flags, &usage);
+    if (pid <= 0) return pid;
+    const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    processes[children[pid]] = {{"exit_code", rc}, {"max_rss_kib", usage.ru_maxrss}};
+    return pid;
+  };
+  auto start_child = [&](const std::string& name, std::vector<std::string> argv) {
+    argv.insert(argv.end(), {"--log", logs + name + ".log"});
+    children[spawn_logged(argv, logs + name + ".out")] = name;
+  };
+  const auto start = Clock::now();
+  int world_rc = 1;
+  try {
+    std::vector<std::string> world_args = {(bin / "world_server").string(), scenario_, "--out", out,
+                                           "--domain", dom, "--lease", lease, "--join-timeout",
+                                           std::to_string(join_timeout_s_)};
+    for (const auto& s : sets) world_args.insert(world_args.end(), {"--set", s});
+    start_child("world_server", world_args);
+    start_child("comm_bridge", {(bin / "comm_bridge").string(), "--domain", dom, "--lease", lease});
+    for (int r = 0; r < sc.robots.count; ++r) {
+      start_child("robot_agent_" + std::to_string(r),
+                  {(bin / "robot_agent").string(), "--id", std::to_string(r), "--domain", dom,
+                   "--lease", lease});
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "launch: %s\n", e.what());
+    g_interrupted = 1;
+  }
+  std::fprintf(stderr, "launch: %zu processes on DDS domain %d; logs in %s\n", children.size(),
+               domain, logs.c_str());
+
+  // Wait for the world server, showing progress; forward an interrupt to it.
+  const bool tty = isatty(2);
+  bool world_running = true, forwarded = false;
+  auto last_progress = Clock::now();
+  while (world_running) {
+    const pid_t pid = reap(WNOHANG);
+    if (pid > 0) {
+      const std::string name = children[pid];
+      children.erase(pid);
+      const int rc = processes[name]["exit_code"].get<int>();
+      if (name == "world_server") {
+        world_rc = rc;
+        world_running = false;
+      } else if (rc != 0) {
+        std::fprintf(stderr, "%slaunch: %s exited with %d (see %s%s.log)\n", tty ? "\n" : "",
+                     name.c_str(), rc, logs.c_str(), name.c_str());
+      }
+      continue;
+    }
+    if (g_interrupted && !forwarded) {
+      for (auto& [p, name] : children) {
+        if (name == "world_server") kill(p, SIGTERM);
+      }
+      forwarded = true;
+    }
+    if (Clock::now() - last_progress > std::chrono::milliseconds(tty ? 200 : 5000)) {
+      show_progress(fs::path(out) / "status.json", tty, start);
+      last_progress = Clock::now();
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (tty) std::fprintf(stderr, "\n");
+
+  // Stop everything else this launch started, by pid: agents and bridge leave by themselves
+  // when the run finishes; what is still there after a grace period is killed.
+  const auto grace = Clock::now() + std::chrono::seconds(3);
+  bool termed = false;
+  while (!children.empty()) {
+    const pid_t pid = reap(WNOHANG);
+    if (pid > 0) {
+      children.erase(pid);
+      continue;
+    }
+    if (!termed && Clock::now() > grace - std::chrono::seconds(2)) {
+      for (auto& [p, name] : children) kill(p, SIGTERM);
+      termed = true;
+    }
+    if (Clock::now() > grace) {
+      for (auto& [p, name] : children) kill(p, SIGKILL);
+      while (!children.empty()) {
+        const pid_t p = reap(0);
+        if (p <= 0) break;
+        children.erase(p);
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (system("fastdds shm clean >/dev/null 2>&1") != 0) {
+    // reported at start already
+  }
+  std::ofstream(fs::path(out) / "launch.json") << nlohmann::json{{"processes", processes}}.dump(2)
+                                                << "\n";
+
+  std::ifstream summary_file(fs::path(out) / "summary.json");
+  if (world_rc == 0 && summary_file) {
+    const nlohmann::json s = nlohmann::json::parse(summary_file);
+    std::printf("%s: %d agents, %.0f s simulated in %.2f s wall (%.0f ticks/s)\n", out.c_str(),
+                s["robots"].get<int>(), s["sim_time_s"].get<double>(), s["wall_time_s"].get<double>(),
+                s["ticks"].get<double>() / std::max(1e-9, s["wall_time_s"].get<double>()));
+    std::printf("trajectory_hash %s; results in %s/summary.json\n",
+                s["trajectory_hash"].get<std::string>().c_str(), out.c_str());
+  } else {
+    std::fprintf(stderr, "launch: world server exited with %d; see %sworld_server.log\n", world_rc,
+                 logs.c_str());
+  }
+  return world_rc;
+}
+
+}  // namespace swarm
