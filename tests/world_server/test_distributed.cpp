@@ -310,3 +310,19 @@ TEST_CASE("without the comm bridge the world goes on and counts the ticks withou
   REQUIRE(s["ticks_without_deliveries"].get<int>() < 1000);
   REQUIRE(s["messages_delivered"].get<int>() > 0);
 }
+
+TEST_CASE("a realtime run is paced by the wall clock at its speed factor and uses the latest commands",
+          "[distributed][realtime]") {
+  Processes p(37);
+  const std::string sc =
+      p.write("realtime.yaml", small_scenario(3, 20.0, "clock: {mode: realtime, speed: 10}\n"));
+  p.start_world(sc);
+  p.start_bridge();
+  for (int r = 0; r < 3; ++r) p.start_agent(r);
+  REQUIRE(p.wait_world() == 0);
+  const auto s = p.summary();
+  REQUIRE(s["ticks"] == 200);
+  // 20 s simulated at 10x cannot take less than 2 s of wall time once running.
+  REQUIRE(s["wall_time_s"].get<double>() - s["time_to_first_tick_s"].get<double>() >= 0.9 * 2.0);
+  REQUIRE(s["distance_total_m"].get<double>() > 0.5);  // the robots moved on their commands
+}

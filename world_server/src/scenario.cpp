@@ -17,6 +17,9 @@
 namespace swarm {
 namespace {
 
+// Longest message payload, bytes: the bound of the DDS message sequences (idl/swarm_types.idl).
+constexpr int kMaxPayloadBytes = 64;
+
 // Collects issues while reading a YAML tree, remembering which keys of each map were read so
 // unknown keys can be reported.
 class Reader {
@@ -244,7 +247,7 @@ void read_robots(MapReader& root, RobotsConfig& robots) {
   m.get<double>("proximity_range_m", s.proximity_range_m, non_negative());
   m.get<double>("rab_range_m", s.rab_range_m, non_negative());
   m.get<double>("message_range_m", s.message_range_m, non_negative());
-  m.get<int>("payload_bytes", s.payload_bytes, int_between(0, 1024));
+  m.get<int>("payload_bytes", s.payload_bytes, int_between(0, kMaxPayloadBytes));
   m.get<double>("camera_range_m", s.camera_range_m, non_negative());
   m.get<bool>("has_gripper", s.has_gripper);
   m.get<bool>("wheel_noise", robots.wheel_noise);

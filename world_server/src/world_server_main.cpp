@@ -141,6 +141,8 @@ class DistributedWorld {
     telemetry_.resize(n_);
     commands_.resize(n_);
     have_command_.assign(n_, false);
+    has_any_command_.assign(n_, false);
+    command_tick_.assign(n_, 0);
     oracle_ = needs_true_pose(scenario_);
 
     config_writer_ = node_.writer(node_.topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
@@ -223,7 +225,9 @@ class DistributedWorld {
       wait_until(deadline, [&] { return realtime ? false : all_live_commands_in(); });
       std::string missing;
       for (std::size_t r = 0; r < n_; ++r) {
-        command_ptrs[r] = have_command_[r] ? &commands_[r] : nullptr;
+        // Realtime uses each robot's latest command, even one answering an earlier tick.
+        const bool latest = realtime && active(r) && has_any_command_[r];
+        command_ptrs[r] = have_command_[r] || latest ? &commands_[r] : nullptr;
         if (active(r) && !have_command_[r]) {
           ++missed_commands_;
           missing += (missing.empty() ? "" : " ") + std::to_string(r);
@@ -388,6 +392,7 @@ class DistributedWorld {
     } else {
       const bool rejoin = slots_[id].joined;
       slots_[id] = Slot{true, true, false, join.agent_session(), join.pid(), prefix};
+      has_any_command_[id] = false;  // a fresh controller: nothing of the old one is reused
       reply.accepted(true);
       spdlog::info("robot {} {} (agent pid {}, attempt {})", id, rejoin ? "rejoined" : "joined",
                    join.pid(), join.attempt());
@@ -402,16 +407,22 @@ class DistributedWorld {
       return reject("unknown_id");
     }
     if (!slots_[id].live) return reject("robot_lost");
-    if (sample.tick() != tick_ || phase_ != 1) return reject("stale_tick");
+    const bool realtime = scenario_.clock.mode == "realtime";
+    if (phase_ != 1 || sample.tick() > tick_) return reject("stale_tick");
+    if (sample.tick() < tick_ && !(realtime && (!has_any_command_[id] || sample.tick() > command_tick_[id]))) {
+      return reject("stale_tick");  // lockstep takes only this tick's command; realtime the latest
+    }
     if (!std::isfinite(sample.left_mps()) || !std::isfinite(sample.right_mps())) {
       return reject("non_finite_speed");
     }
     if (static_cast<int>(sample.message().size()) > scenario_.robots.spec.payload_bytes) {
       return reject("oversize_message");
     }
-    if (have_command_[id]) return reject("duplicate");
+    if (have_command_[id]) return reject("duplicate");  // this tick's command is in already
     commands_[id] = idl::from_dds(sample, telemetry_[id]);
-    have_command_[id] = true;
+    command_tick_[id] = sample.tick();
+    has_any_command_[id] = true;
+    have_command_[id] = sample.tick() == tick_;
   }
 
   bool wait_for_participants() {
@@ -519,7 +530,9 @@ class DistributedWorld {
   std::size_t joined_ = 0;
   std::vector<Slot> slots_;
   std::vector<ActuatorCommand> commands_;
-  std::vector<bool> have_command_;
+  std::vector<bool> have_command_;     // commands_[r] answers this tick
+  std::vector<bool> has_any_command_;  // commands_[r] holds some command of this session
+  std::vector<Tick> command_tick_;     // the tick commands_[r] answers
   std::vector<Telemetry> telemetry_;
   nlohmann::json rejected_ = nlohmann::json::object();
   std::vector<RobotId> robots_lost_;
