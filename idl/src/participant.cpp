@@ -85,8 +85,9 @@ dds::DataWriterQos stream_writer_qos(int depth) {
   q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
   size_history(q, depth);
   q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
-  // Fast heartbeats so a lost packet is repaired within a tick, not after the 3 s default.
-  q.reliable_writer_qos().times.heartbeatPeriod = {0, 50 * 1000 * 1000};
+  // Heartbeats every 250 ms: a lost sample is repaired within a few ticks, not after the 3 s
+  // default, without flooding the host with heartbeats of hundreds of writers.
+  q.reliable_writer_qos().times.heartbeatPeriod = {0, 250 * 1000 * 1000};
   return q;
 }
 
@@ -125,7 +126,7 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   auto& disc = wire.builtin.discovery_config;
   disc.leaseDuration = eprosima::fastrtps::Duration_t(options.lease_s);
   disc.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(options.lease_s / 4.0);
-  disc.discoveryServer_client_syncperiod = eprosima::fastrtps::Duration_t(0, 100 * 1000 * 1000);
+  disc.discoveryServer_client_syncperiod = eprosima::fastrtps::Duration_t(0, 450 * 1000 * 1000);
 
   rtps::Locator_t server_locator;
   rtps::IPLocator::setIPv4(server_locator, options.discovery_host);

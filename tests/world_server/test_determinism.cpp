@@ -8,8 +8,9 @@ using namespace swarm;
 namespace {
 std::string hash_of(std::uint64_t seed, int threads, const std::string& extra = "") {
   const Scenario sc = parse_scenario(
-      "duration_s: 20\nrobots: {count: 40, placement: {radius_m: 3}}\n"
-      "arena: {shape: circle, radius_m: 3.5}\n"
+      // Enough robots that 2 and 3 threads really split sensing and control between them.
+      "duration_s: 8\nrobots: {count: 600, placement: {radius_m: 9}}\n"
+      "arena: {shape: circle, radius_m: 9.5}\n"
       "comm: {collisions: probabilistic, drop_probability: 0.1}\n" + extra,
       "determinism", {"seed=" + std::to_string(seed)});
   RunOptions opt;

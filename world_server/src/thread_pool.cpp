@@ -2,6 +2,10 @@
 
 namespace swarm {
 
+namespace {
+constexpr std::size_t kMinChunk = 256;  // items per thread below which splitting does not pay
+}  // namespace
+
 ThreadPool::ThreadPool(int threads) {
   const int workers = threads > 1 ? threads - 1 : 0;
   jobs_.resize(workers);
@@ -38,15 +42,17 @@ void ThreadPool::worker_loop(int index) {
 
 void ThreadPool::parallel_for(std::size_t n,
                               const std::function<void(std::size_t, std::size_t)>& fn) {
-  const std::size_t k = static_cast<std::size_t>(size());
-  if (k == 1 || n < 2) {
+  // Waking a worker costs tens of microseconds: small loops run on the caller alone.
+  const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(size()),
+                                              (n + kMinChunk - 1) / kMinChunk);
+  if (k <= 1) {
     fn(0, n);
     return;
   }
   const std::size_t chunk = (n + k - 1) / k;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    for (std::size_t w = 0; w + 1 < k; ++w) {
+    for (std::size_t w = 0; w + 1 < k; ++w) {  // workers past k - 1 stay idle
       const std::size_t begin = std::min(n, (w + 1) * chunk);
       const std::size_t end = std::min(n, begin + chunk);
       jobs_[w] = [&fn, begin, end] { fn(begin, end); };

@@ -9,8 +9,8 @@
 
 namespace swarm {
 
-/// K threads in all: the caller plus K-1 workers. Work is split into K contiguous chunks so the
-/// assignment of items to threads is fixed; results never depend on thread timing.
+/// K threads in all: the caller plus K-1 workers. Work is split into contiguous chunks fixed by
+/// the item count, so results never depend on thread timing.
 class ThreadPool {
  public:
   /// threads >= 1; 1 runs everything on the caller.
@@ -21,7 +21,8 @@ class ThreadPool {
 
   /// Number of threads including the caller.
   int size() const { return static_cast<int>(workers_.size()) + 1; }
-  /// Calls fn(begin, end) on K disjoint chunks covering [0, n); returns when all are done.
+  /// Calls fn(begin, end) on disjoint chunks covering [0, n), one per thread but none smaller
+  /// than 256 items (fewer items run on the caller alone); returns when all are done.
   void parallel_for(std::size_t n, const std::function<void(std::size_t, std::size_t)>& fn);
   /// Starts `task` on worker 0 (or runs it now with one thread); wait() joins it.
   void run_async(std::function<void()> task);
