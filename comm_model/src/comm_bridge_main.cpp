@@ -80,6 +80,7 @@ class Bridge : public dds::DataReaderListener {
  private:
   static idl::DdsOptions client(idl::DdsOptions o) {
     o.discovery_server = false;
+    if (o.participant_id < 0) o.participant_id = 1;
     return o;
   }
 

@@ -156,10 +156,18 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   if (options.discovery_host.rfind("127.", 0) == 0) udp->interfaceWhiteList.push_back("127.0.0.1");
   qos.transport().user_transports.push_back(udp);
 
-  participant_ = dds::DomainParticipantFactory::get_instance()->create_participant(
-      options.domain_id, qos, listener,
-      // Only these: with data statuses on, the participant would swallow the readers' data.
-      dds::StatusMask::requested_incompatible_qos() << dds::StatusMask::offered_incompatible_qos());
+  // Only these: with data statuses on, the participant would swallow the readers' data.
+  const dds::StatusMask mask =
+      dds::StatusMask::requested_incompatible_qos() << dds::StatusMask::offered_incompatible_qos();
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  participant_ = factory->create_participant(options.domain_id, qos, listener, mask);
+  if (!participant_ && options.participant_id >= 0) {
+    // The fixed id's ports are taken (e.g. a second process for the same robot): let Fast DDS
+    // pick a free id instead.
+    spdlog::info("{}: participant id {} is taken, using a free one", name, options.participant_id);
+    wire.participant_id = -1;
+    participant_ = factory->create_participant(options.domain_id, qos, listener, mask);
+  }
   if (!participant_) {
     throw std::runtime_error("cannot create the DDS participant " + name + " on domain " +
                              std::to_string(options.domain_id));

@@ -17,41 +17,16 @@
 #include <thread>
 #include <vector>
 
+#include "../support/cli.h"
+
 namespace fs = std::filesystem;
 extern char** environ;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string output;  // stdout and stderr
-};
-
-Result swarm(const std::string& args) {
-  const std::string cmd = std::string(SWARM_BIN_DIR) + "/swarm " + args + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p);
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/swarm-exp-XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string write(const std::string& name, const std::string& text) const {
-    std::ofstream(path / name) << text;
-    return (path / name).string();
-  }
-};
+using swarm_test::Result;
+using swarm_test::swarm;
+using swarm_test::TempDir;
 
 // A tiny experiment on the random-walk scenario: few robots, a few simulated seconds.
 // `sets` are more overrides of every run (YAML lines indented by two spaces).

@@ -279,6 +279,7 @@ class DistributedWorld {
  private:
   static idl::DdsOptions server_options(idl::DdsOptions o) {
     o.discovery_server = true;
+    if (o.participant_id < 0) o.participant_id = 0;
     return o;
   }
 

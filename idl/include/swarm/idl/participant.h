@@ -26,7 +26,9 @@ struct DdsOptions {
   std::string discovery_host = "127.0.0.1";  ///< the world server's address
   int discovery_port = 0;            ///< the world server's discovery port; 0: default_port()
   bool discovery_server = false;     ///< this participant is the discovery server (the world)
-  int participant_id = -1;           ///< fixed RTPS participant id (-1: automatic)
+  /// RTPS participant id, which fixes the process's ports (-1: the first free one). Fixed ids
+  /// spare hundreds of processes starting at once a race for the same ports.
+  int participant_id = -1;
   double lease_s = 2.0;              ///< participant lease: a silent peer is dropped after it, s
 
   /// Default discovery port of a domain (17400 + domain id).

@@ -1,0 +1,52 @@
+#pragma once
+// Helpers for tests that run build/bin/swarm as a user would.
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace swarm_test {
+
+/// Exit code and combined stdout/stderr of one `swarm` command.
+struct Result {
+  int code = -1;       ///< exit code, -1 when killed by a signal
+  std::string output;  ///< stdout and stderr
+};
+
+/// Runs `build/bin/swarm ARGS` through the shell and waits for it.
+inline Result swarm(const std::string& args) {
+  const std::string cmd = std::string(SWARM_BIN_DIR) + "/swarm " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p);
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+/// A fresh directory under /tmp, removed with everything in it when the test ends.
+struct TempDir {
+  std::filesystem::path path;  ///< the directory
+  TempDir() {
+    char tmpl[] = "/tmp/swarm-test-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  /// Writes `text` to `name` in the directory; returns its path.
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(path / name) << text;
+    return (path / name).string();
+  }
+};
+
+}  // namespace swarm_test
