@@ -248,7 +248,9 @@ int main(int argc, char** argv) {
   run->add_option("--out", out, "Run directory (default runs/<scenario>-seed<N>)");
   run->add_option("--threads", threads, "Threads (results do not depend on it)")
       ->check(CLI::Range(1, 256));
-  run->add_flag("--record", record, "Also write recording.csv: every pose and state, every tick");
+  run->add_flag("--record", record,
+                "Also write recording.csv and recording_items.csv: every pose, state and item, "
+                "every tick");
 
   ScenarioArgs check_args;
   CLI::App* check = app.add_subcommand("check", "Validate a scenario and print it resolved");
