@@ -58,32 +58,30 @@ void size_history(Qos& q, int depth) {
   q.endpoint().history_memory_policy = rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
 }
 
+// Reliable, keep-last `depth` per instance, with the given durability.
+template <typename Qos>
+Qos reliable_keep_last(Qos q, dds::DurabilityQosPolicyKind durability, int depth) {
+  q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+  q.durability().kind = durability;
+  q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+  size_history(q, depth);
+  return q;
+}
+
 }  // namespace
 
 dds::DataWriterQos state_writer_qos() {
-  dds::DataWriterQos q = dds::DATAWRITER_QOS_DEFAULT;
-  q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
-  q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
-  q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  size_history(q, 1);
-  return q;
+  return reliable_keep_last(dds::DATAWRITER_QOS_DEFAULT, dds::TRANSIENT_LOCAL_DURABILITY_QOS, 1);
 }
 
 dds::DataReaderQos state_reader_qos(int depth) {
-  dds::DataReaderQos q = dds::DATAREADER_QOS_DEFAULT;
-  q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
-  q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
-  q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  size_history(q, depth);
-  return q;
+  return reliable_keep_last(dds::DATAREADER_QOS_DEFAULT, dds::TRANSIENT_LOCAL_DURABILITY_QOS,
+                            depth);
 }
 
 dds::DataWriterQos stream_writer_qos(int depth) {
-  dds::DataWriterQos q = dds::DATAWRITER_QOS_DEFAULT;
-  q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
-  q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
-  q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  size_history(q, depth);
+  dds::DataWriterQos q =
+      reliable_keep_last(dds::DATAWRITER_QOS_DEFAULT, dds::VOLATILE_DURABILITY_QOS, depth);
   q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
   // Heartbeats every 250 ms: a lost sample is repaired within a few ticks, not after the 3 s
   // default, without flooding the host with heartbeats of hundreds of writers.
@@ -92,12 +90,7 @@ dds::DataWriterQos stream_writer_qos(int depth) {
 }
 
 dds::DataReaderQos stream_reader_qos(int depth) {
-  dds::DataReaderQos q = dds::DATAREADER_QOS_DEFAULT;
-  q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
-  q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
-  q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  size_history(q, depth);
-  return q;
+  return reliable_keep_last(dds::DATAREADER_QOS_DEFAULT, dds::VOLATILE_DURABILITY_QOS, depth);
 }
 
 void LoggingParticipantListener::on_offered_incompatible_qos(
