@@ -220,7 +220,9 @@ TEST_CASE("a 10-agent launch runs to the end and every process it started is gon
 TEST_CASE("a killed agent is reported lost, the run finishes, and a restarted agent rejoins",
           "[distributed][faults]") {
   Processes p(33);
-  const std::string sc = p.write("kill.yaml", small_scenario(6, 150.0));
+  // Long enough (6000 ticks, several seconds even on a fast machine) for the restarted agent
+  // to join before the run ends.
+  const std::string sc = p.write("kill.yaml", small_scenario(6, 600.0));
   p.start_world(sc, {"--lease", "1.5"});
   p.start_bridge();
   std::vector<pid_t> agents;
@@ -235,12 +237,15 @@ TEST_CASE("a killed agent is reported lost, the run finishes, and a restarted ag
   const long lost_at = std::stol(log.substr(at + std::string("robot 3 lost at tick ").size()));
   CHECK((lost_at - killed_at) * 0.1 <= 2.0);  // within 2 s of simulated stepping
   p.start_agent(3, {"--lease", "1.5"});
-  REQUIRE(p.wait_for_log("robot 3 rejoined"));
+  const bool rejoined = p.wait_for_log("robot 3 rejoined");
+  INFO("world log:\n" << slurp(p.dir() / "world.log") << "\nrestarted agent log:\n"
+                       << slurp(p.dir() / "agent3-7.log") << slurp(p.dir() / "agent3-7.out"));
+  REQUIRE(rejoined);
   REQUIRE(p.wait_world() == 0);
   const auto s = p.summary();
-  REQUIRE(s["ticks"] == 1500);
+  REQUIRE(s["ticks"] == 6000);
   REQUIRE(s["robots_lost"] == nlohmann::json::array({3}));
-  // No tick is missing from the time series: one row per second, 0..150.
+  // No tick is missing from the time series: one row per second, 0..600.
   std::ifstream ts(p.dir() / "run" / "timeseries.csv");
   std::string line;
   std::getline(ts, line);
@@ -249,7 +254,7 @@ TEST_CASE("a killed agent is reported lost, the run finishes, and a restarted ag
     REQUIRE(std::stod(line.substr(0, line.find(','))) == Approx(rows));
     ++rows;
   }
-  REQUIRE(rows == 151);
+  REQUIRE(rows == 601);
 }
 
 TEST_CASE("a stopped agent makes the world step at the deadline and count the missed commands",
@@ -276,7 +281,8 @@ TEST_CASE("a stopped agent makes the world step at the deadline and count the mi
 TEST_CASE("a second agent with a live id is refused, and a NaN speed is counted as rejected",
           "[distributed][faults]") {
   Processes p(35);
-  const std::string sc = p.write("refuse.yaml", small_scenario(3, 100.0));
+  // Long enough for the second agent to be answered before the run ends.
+  const std::string sc = p.write("refuse.yaml", small_scenario(3, 600.0));
   p.start_world(sc);
   p.start_bridge();
   p.start_agent(0);
