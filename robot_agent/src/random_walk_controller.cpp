@@ -90,12 +90,12 @@ ActuatorCommand RandomWalkController::step(const SensorFrame& frame) {
   return command;
 }
 
-Telemetry RandomWalkController::telemetry() const {
-  Telemetry t;
+void RandomWalkController::telemetry_into(Telemetry& t) const {
   t.state = "explore";
   t.has_odometry = true;
   t.odometry_pose = Pose{x_m_, y_m_, heading_rad_};
-  return t;
+  t.estimates.clear();
+  t.round_trips = 0;
 }
 
 void RandomWalkController::reset() {

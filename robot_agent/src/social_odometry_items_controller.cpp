@@ -190,12 +190,6 @@ ActuatorCommand SocialOdometryItemsController::step(const SensorFrame& frame) {
   return command;
 }
 
-Telemetry SocialOdometryItemsController::telemetry() const {
-  Telemetry t;
-  telemetry_into(t);
-  return t;
-}
-
 void SocialOdometryItemsController::telemetry_into(Telemetry& out) const {
   agent_.fill_telemetry(out, state_name(state_), delivered_);
 }

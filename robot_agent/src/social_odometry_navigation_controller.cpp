@@ -135,12 +135,6 @@ ActuatorCommand SocialOdometryNavigationController::step(const SensorFrame& fram
   return agent_.command(frame, agent_.drive(goal, frame), needs, state_ == State::kExplore);
 }
 
-Telemetry SocialOdometryNavigationController::telemetry() const {
-  Telemetry t;
-  telemetry_into(t);
-  return t;
-}
-
 void SocialOdometryNavigationController::telemetry_into(Telemetry& out) const {
   agent_.fill_telemetry(out, state_name(state_), round_trips_);
 }

@@ -37,10 +37,15 @@ class Controller {
   virtual ActuatorCommand step(const SensorFrame& frame) = 0;
   /// Forgets all state, as after init() with the same context.
   virtual void reset() = 0;
-  /// State and beliefs after the last step (for recordings and metrics; never sent to robots).
-  virtual Telemetry telemetry() const { return Telemetry{}; }
-  /// Same as telemetry(), written into `out` so its buffers can be reused tick after tick.
-  virtual void telemetry_into(Telemetry& out) const { out = telemetry(); }
+  /// State and beliefs after the last step (for recordings and metrics; never sent to robots),
+  /// written into `out` so its buffers can be reused tick after tick.
+  virtual void telemetry_into(Telemetry& out) const { out = Telemetry{}; }
+  /// The same as a value.
+  Telemetry telemetry() const {
+    Telemetry t;
+    telemetry_into(t);
+    return t;
+  }
   /// True when the controller needs the oracle fields of its frames (perfect information).
   virtual bool needs_true_pose() const { return false; }
 };

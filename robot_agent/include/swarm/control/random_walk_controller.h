@@ -42,7 +42,7 @@ class RandomWalkController : public Controller {
   /// Back to the state right after init(): same random stream, heading 0, step count 0.
   void reset() override;
   /// State "explore" and the odometric pose.
-  Telemetry telemetry() const override;
+  void telemetry_into(Telemetry& out) const override;
 
   /// Heading in the robot's odometric frame, integrated from wheel odometry, radians.
   double heading_rad() const { return heading_rad_; }

@@ -49,8 +49,6 @@ class SocialOdometryNavigationController : public Controller {
   /// Back to the state right after init().
   void reset() override;
   /// State, odometric pose, nest and source estimates, round trips.
-  Telemetry telemetry() const override;
-  /// Same, into `out`.
   void telemetry_into(Telemetry& out) const override;
   /// True with aggregation "pi".
   bool needs_true_pose() const override;
