@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "swarm/comm/comm_model.h"
+#include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
 #include "swarm_typesPubSubTypes.h"
@@ -106,11 +107,7 @@ int main(int argc, char** argv) {
   CLI::App app{"swarmsim comm bridge: routes the robots' messages over Fast DDS"};
   idl::DdsOptions dds;
   std::string log_file;
-  app.add_option("--domain", dds.domain_id, "DDS domain id")->capture_default_str();
-  app.add_option("--discovery", dds.discovery_host, "World server address")->capture_default_str();
-  app.add_option("--discovery-port", dds.discovery_port,
-                 "World server discovery port (default 17400 + domain)");
-  app.add_option("--lease", dds.lease_s, "Participant lease in seconds")->capture_default_str();
+  idl::add_dds_options(app, dds, "--discovery", "World server address");
   app.add_option("--log", log_file, "Log file");
   CLI11_PARSE(app, argc, argv);
   idl::setup_process_logging("comm_bridge", log_file);

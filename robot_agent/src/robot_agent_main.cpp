@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "swarm/control/controller.h"
+#include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
 #include "swarm_typesPubSubTypes.h"
@@ -261,11 +262,7 @@ int main(int argc, char** argv) {
   std::string log_file;
   double rejoin_s = 3.0;
   app.add_option("--id", id, "Robot id to drive")->required();
-  app.add_option("--domain", dds.domain_id, "DDS domain id")->capture_default_str();
-  app.add_option("--discovery", dds.discovery_host, "World server address")->capture_default_str();
-  app.add_option("--discovery-port", dds.discovery_port,
-                 "World server discovery port (default 17400 + domain)");
-  app.add_option("--lease", dds.lease_s, "Participant lease in seconds")->capture_default_str();
+  idl::add_dds_options(app, dds, "--discovery", "World server address");
   app.add_option("--rejoin-after", rejoin_s, "Join again after this long without a frame, s")
       ->capture_default_str();
   app.add_option("--log", log_file, "Log file");

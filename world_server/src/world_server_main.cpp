@@ -18,6 +18,7 @@
 #include <random>
 #include <thread>
 
+#include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
 #include "swarm/world/run_output.h"
@@ -550,14 +551,9 @@ int main(int argc, char** argv) {
   app.add_option("--set", opt.sets, "Override a scenario value: key.path=value (repeatable)");
   app.add_option("--seed", opt.seed, "Run seed");
   app.add_option("--out", opt.out, "Run directory to write");
-  app.add_option("--domain", opt.dds.domain_id, "DDS domain id")->capture_default_str();
-  app.add_option("--discovery-port", opt.dds.discovery_port,
-                 "Discovery server port (default 17400 + domain)");
-  app.add_option("--listen", opt.dds.discovery_host, "Address agents reach this server on")
-      ->capture_default_str();
+  idl::add_dds_options(app, opt.dds, "--listen", "Address agents reach this server on");
   app.add_option("--join-timeout", opt.join_timeout_s, "Seconds to wait for every agent")
       ->capture_default_str();
-  app.add_option("--lease", opt.dds.lease_s, "Participant lease in seconds")->capture_default_str();
   app.add_option("--log", opt.log_file, "Log file");
   CLI11_PARSE(app, argc, argv);
   idl::setup_process_logging("world_server", opt.log_file);
