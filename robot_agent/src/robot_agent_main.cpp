@@ -58,7 +58,7 @@ class Agent {
         reply_listener_([this](const swarm_dds::JoinReply& r) { on_reply(r); }),
         status_listener_([this](const swarm_dds::RunStatus& s) { on_status(s); }),
         frame_listener_([this](const swarm_dds::SensorFrame& f) { on_frame(f); }),
-        node_(client_options(dds_options, id), "robot_agent_" + std::to_string(id),
+        node_(client_options(dds_options), "robot_agent_" + std::to_string(id),
               &participant_listener_) {
     std::random_device rd;
     agent_session_ = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^ static_cast<std::uint64_t>(getpid());
@@ -118,9 +118,11 @@ class Agent {
   }
 
  private:
-  static idl::DdsOptions client_options(idl::DdsOptions o, RobotId id) {
+  // Agents take the first free participant id. A fixed id per robot gave a restarted agent the
+  // ports of its killed predecessor, and then it sometimes never received the run config
+  // (the world still had the dead reader at those locators).
+  static idl::DdsOptions client_options(idl::DdsOptions o) {
     o.discovery_server = false;
-    if (o.participant_id < 0) o.participant_id = static_cast<int>(id) + 2;  // 0 world, 1 bridge
     return o;
   }
   static Clock::duration seconds(double s) {
