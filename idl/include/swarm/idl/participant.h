@@ -24,10 +24,10 @@ namespace dds = eprosima::fastdds::dds;
 struct DdsOptions {
   int domain_id = 0;                 ///< DDS domain; each run (and each test) its own
   std::string discovery_host = "127.0.0.1";  ///< the world server's address
-  int discovery_port = 0;            ///< the world server's discovery port; 0: default_port()
+  int discovery_port = 0;            ///< the world server's discovery port; 0: port()
   bool discovery_server = false;     ///< this participant is the discovery server (the world)
-  /// RTPS participant id, which fixes the process's ports (-1: the first free one). Fixed ids
-  /// spare hundreds of processes starting at once a race for the same ports.
+  /// RTPS participant id, which fixes the process's ports (-1: the first free one). The world
+  /// and the bridge use 0 and 1; agents take a free one (see robot_agent_main.cpp).
   int participant_id = -1;
   double lease_s = 2.0;              ///< participant lease: a silent peer is dropped after it, s
 
