@@ -29,11 +29,11 @@ class Bridge : public dds::DataReaderListener {
   explicit Bridge(const idl::DdsOptions& options)
       : participant_listener_("comm_bridge"), node_(client(options), "comm_bridge", &participant_listener_) {
     deliveries_writer_ = node_.writer(
-        node_.topic<swarm_dds::CommDeliveriesPubSubType>(idl::topics::kDeliveries), idl::stream_writer_qos(4));
+        node_.topic<swarm_dds::CommDeliveriesPubSubType>(idl::topics::kDeliveries), node_.stream_writer_qos(4));
     config_reader_ = node_.reader(node_.topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
                                   idl::state_reader_qos(), this);
     state_reader_ = node_.reader(node_.topic<swarm_dds::WorldStatePubSubType>(idl::topics::kWorldState),
-                                 idl::stream_reader_qos(2), this);
+                                 node_.stream_reader_qos(2), this);
     status_reader_ = node_.reader(node_.topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
                                   idl::state_reader_qos(), this);
   }
@@ -81,7 +81,7 @@ class Bridge : public dds::DataReaderListener {
  private:
   static idl::DdsOptions client(idl::DdsOptions o) {
     o.discovery_server = false;
-    if (o.participant_id < 0) o.participant_id = 1;
+    if (o.participant_id < 0) o.participant_id = idl::kBridgeParticipantId;
     return o;
   }
 

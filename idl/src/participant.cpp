@@ -5,11 +5,15 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdlib>
+#include <fstream>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
 #include <sstream>
 #include <stdexcept>
 
@@ -58,14 +62,43 @@ void size_history(Qos& q, int depth) {
   q.endpoint().history_memory_policy = rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
 }
 
-// Reliable, keep-last `depth` per instance, with the given durability.
+// Reliable, keep-last `depth` per instance, with the given durability. Data-sharing delivery
+// is off: with it, agents joining a 100-agent run late sometimes never got the transient-local
+// run configuration; the shared-memory transport is nearly as fast and has no such trouble.
 template <typename Qos>
 Qos reliable_keep_last(Qos q, dds::DurabilityQosPolicyKind durability, int depth) {
   q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
   q.durability().kind = durability;
   q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
   size_history(q, depth);
+  q.data_sharing().off();
   return q;
+}
+
+// A stream's reliability: best effort over shared memory, reliable otherwise (see the header).
+template <typename Qos>
+Qos stream_qos(Qos q, bool shared_memory) {
+  if (shared_memory) q.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
+  return q;
+}
+
+// `want` bytes, or less if the kernel caps socket buffers lower (`limit_file` in /proc).
+std::uint32_t socket_buffer_bytes(const char* limit_file, std::uint32_t want) {
+  std::uint64_t limit = 0;
+  std::ifstream in(limit_file);
+  if (!(in >> limit) || limit == 0) return 0;  // 0: Fast DDS's default
+  return static_cast<std::uint32_t>(std::min<std::uint64_t>(want, limit));
+}
+
+// This host's shared-memory unicast locator; port 0 is filled in with the participant's own
+// port. Its address carries the host id, the same two bytes as the participant's GUID prefix.
+rtps::Locator_t shared_memory_locator(const rtps::GuidPrefix_t& prefix) {
+  rtps::Locator_t locator;
+  locator.kind = LOCATOR_KIND_SHM;
+  locator.address[0] = 'U';
+  locator.address[1] = prefix.value[2];
+  locator.address[2] = prefix.value[3];
+  return locator;
 }
 
 }  // namespace
@@ -79,9 +112,10 @@ dds::DataReaderQos state_reader_qos(int depth) {
                             depth);
 }
 
-dds::DataWriterQos stream_writer_qos(int depth) {
-  dds::DataWriterQos q =
-      reliable_keep_last(dds::DATAWRITER_QOS_DEFAULT, dds::VOLATILE_DURABILITY_QOS, depth);
+dds::DataWriterQos stream_writer_qos(int depth, bool shared_memory) {
+  dds::DataWriterQos q = stream_qos(
+      reliable_keep_last(dds::DATAWRITER_QOS_DEFAULT, dds::VOLATILE_DURABILITY_QOS, depth),
+      shared_memory);
   q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
   // Heartbeats every 250 ms: a lost sample is repaired within a few ticks, not after the 3 s
   // default, without flooding the host with heartbeats of hundreds of writers.
@@ -89,8 +123,10 @@ dds::DataWriterQos stream_writer_qos(int depth) {
   return q;
 }
 
-dds::DataReaderQos stream_reader_qos(int depth) {
-  return reliable_keep_last(dds::DATAREADER_QOS_DEFAULT, dds::VOLATILE_DURABILITY_QOS, depth);
+dds::DataReaderQos stream_reader_qos(int depth, bool shared_memory) {
+  return stream_qos(
+      reliable_keep_last(dds::DATAREADER_QOS_DEFAULT, dds::VOLATILE_DURABILITY_QOS, depth),
+      shared_memory);
 }
 
 void LoggingParticipantListener::on_offered_incompatible_qos(
@@ -106,7 +142,8 @@ void LoggingParticipantListener::on_requested_incompatible_qos(
 }
 
 DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
-                 dds::DomainParticipantListener* listener) {
+                 dds::DomainParticipantListener* listener)
+    : shared_memory_(options.local()) {
   dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
   qos.name(name);
   auto& wire = qos.wire_protocol();
@@ -114,8 +151,10 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   // participants without running into the next domain's ports (the default gain, 250, leaves
   // 120: past that Fast DDS silently fails to create participants).
   wire.port.domainIDGain = 1000;
-  wire.builtin.mutation_tries = 500;
-  if (options.participant_id >= 0) wire.participant_id = options.participant_id;
+  // No port "mutation": a participant gets exactly its id's ports or fails (and we try the next
+  // id). Left to itself, Fast DDS starts every process at id 0 and moves ports by trial, and a
+  // hundred processes starting at once then collided on shared-memory ports.
+  wire.builtin.mutation_tries = 0;
   auto& disc = wire.builtin.discovery_config;
   disc.leaseDuration = eprosima::fastrtps::Duration_t(options.lease_s);
   disc.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(options.lease_s / 4.0);
@@ -140,34 +179,81 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   }
 
   // Shared memory between processes of one host, UDP for everything else; loopback only when
-  // the whole run is on this host.
+  // the whole run is on this host. Discovery bursts of hundreds of processes overflowed the
+  // default 208 KiB socket buffers (and lost discovery data is only repaired seconds later).
   qos.transport().use_builtin_transports = false;
   auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
   shm->segment_size(4 * 1024 * 1024);
+  shm->port_queue_capacity(4096);  // a tick's commands of thousands of robots into one port
   qos.transport().user_transports.push_back(shm);
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
-  if (options.discovery_host.rfind("127.", 0) == 0) udp->interfaceWhiteList.push_back("127.0.0.1");
+  udp->receiveBufferSize = socket_buffer_bytes("/proc/sys/net/core/rmem_max", 4u << 20);
+  udp->sendBufferSize = socket_buffer_bytes("/proc/sys/net/core/wmem_max", 4u << 20);
+  if (shared_memory_) udp->interfaceWhiteList.push_back("127.0.0.1");
   qos.transport().user_transports.push_back(udp);
 
-  // Only these: with data statuses on, the participant would swallow the readers' data.
-  const dds::StatusMask mask =
-      dds::StatusMask::requested_incompatible_qos() << dds::StatusMask::offered_incompatible_qos();
-  auto* factory = dds::DomainParticipantFactory::get_instance();
-  participant_ = factory->create_participant(options.domain_id, qos, listener, mask);
-  if (!participant_ && options.participant_id >= 0) {
-    // The fixed id's ports are taken (e.g. a second process for the same robot): let Fast DDS
-    // pick a free id instead.
-    spdlog::info("{}: participant id {} is taken, using a free one", name, options.participant_id);
-    wire.participant_id = -1;
-    participant_ = factory->create_participant(options.domain_id, qos, listener, mask);
+  const int first = options.participant_id >= 0 ? options.participant_id : kWorldParticipantId + 1;
+  for (int id = first; id <= kMaxParticipantId && !participant_; ++id) {
+    if (!lock_participant_id(options.domain_id, id)) continue;
+    wire.participant_id = id;
+    participant_ = create_participant(options, qos, listener);
+    if (!participant_) unlock_participant_id();
+    if (!participant_ && id == first) {
+      spdlog::info("{}: participant id {} is taken, trying the next ones", name, id);
+    }
   }
   if (!participant_) {
     throw std::runtime_error("cannot create the DDS participant " + name + " on domain " +
-                             std::to_string(options.domain_id));
+                             std::to_string(options.domain_id) + " (participant ids " +
+                             std::to_string(first) + ".." + std::to_string(kMaxParticipantId) +
+                             " are taken)");
   }
   publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (!publisher_ || !subscriber_) throw std::runtime_error("cannot create publisher/subscriber");
+}
+
+dds::DomainParticipant* DdsNode::create_participant(const DdsOptions& options,
+                                                    dds::DomainParticipantQos qos,
+                                                    dds::DomainParticipantListener* listener) {
+  // Only these: with data statuses on, the participant would swallow the readers' data.
+  const dds::StatusMask mask =
+      dds::StatusMask::requested_incompatible_qos() << dds::StatusMask::offered_incompatible_qos();
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  // Created disabled: its GUID prefix (which carries the host id) is known before it opens any
+  // port, so that on one host all its traffic can be bound to shared memory alone. Otherwise
+  // every sample also went over UDP loopback, and the discovery server's socket overflowed.
+  dds::DomainParticipantFactoryQos factory_qos;
+  factory->get_qos(factory_qos);
+  factory_qos.entity_factory().autoenable_created_entities = false;
+  factory->set_qos(factory_qos);
+  dds::DomainParticipant* p = factory->create_participant(options.domain_id, qos, listener, mask);
+  factory_qos.entity_factory().autoenable_created_entities = true;
+  factory->set_qos(factory_qos);
+  if (!p) return nullptr;
+  if (shared_memory_) {
+    // User data and discovery to this participant on its own shared-memory ports; the discovery
+    // server also listens on shared memory at its well-known port, and clients use only that.
+    const rtps::Locator_t shm = shared_memory_locator(p->guid().guidPrefix);
+    rtps::Locator_t server_shm = shm;
+    server_shm.port = static_cast<std::uint32_t>(options.port());
+    auto& builtin = qos.wire_protocol().builtin;
+    qos.wire_protocol().default_unicast_locator_list.push_back(shm);
+    if (options.discovery_server) {
+      builtin.metatrafficUnicastLocatorList.push_back(server_shm);
+    } else {
+      builtin.metatrafficUnicastLocatorList.push_back(shm);
+      auto& server_locators = builtin.discovery_config.m_DiscoveryServers.front().metatrafficUnicastLocatorList;
+      server_locators.clear();
+      server_locators.push_back(server_shm);
+    }
+    p->set_qos(qos);
+  }
+  if (p->enable() != ReturnCode_t::RETCODE_OK) {  // e.g. the id's ports are taken
+    factory->delete_participant(p);
+    return nullptr;
+  }
+  return p;
 }
 
 DdsNode::~DdsNode() {
@@ -175,6 +261,28 @@ DdsNode::~DdsNode() {
     participant_->delete_contained_entities();
     dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
   }
+  unlock_participant_id();
+}
+
+// Shared-memory ports do not refuse a second owner the way UDP ports do (the second process
+// just never receives), so participant ids are claimed with a lock file first. The kernel drops
+// the lock when the process dies, even by SIGKILL, so a restarted process can take the id again.
+bool DdsNode::lock_participant_id(int domain_id, int id) {
+  const std::string path = "/dev/shm/swarmsim_domain" + std::to_string(domain_id) +
+                           "_participant" + std::to_string(id) + ".lock";
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+  if (fd < 0) return true;  // no lock directory: rely on Fast DDS's own port checks
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd);
+    return false;
+  }
+  id_lock_fd_ = fd;
+  return true;
+}
+
+void DdsNode::unlock_participant_id() {
+  if (id_lock_fd_ >= 0) ::close(id_lock_fd_);
+  id_lock_fd_ = -1;
 }
 
 dds::DataWriter* DdsNode::writer(dds::Topic* topic, const dds::DataWriterQos& qos,

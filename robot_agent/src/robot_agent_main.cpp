@@ -65,9 +65,9 @@ class Agent {
     join_writer_ = node_.writer(node_.topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest),
                                 idl::state_writer_qos());
     command_writer_ = node_.writer(
-        node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand), idl::stream_writer_qos(4));
+        node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand), node_.stream_writer_qos(4));
     frame_reader_ = node_.reader(node_.topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(id)),
-                 idl::stream_reader_qos(2), &frame_listener_);
+                 node_.stream_reader_qos(2), &frame_listener_);
     auto reply_qos = idl::state_reader_qos(4);
     node_.reader(node_.topic<swarm_dds::JoinReplyPubSubType>(idl::topics::kJoinReply), reply_qos,
                  &reply_listener_);
@@ -118,11 +118,14 @@ class Agent {
   }
 
  private:
-  // Agents take the first free participant id. A fixed id per robot gave a restarted agent the
-  // ports of its killed predecessor, and then it sometimes never received the run config
-  // (the world still had the dead reader at those locators).
-  static idl::DdsOptions client_options(idl::DdsOptions o) {
+  // Agent k takes participant id kFirstAgentParticipantId + k (the next free one if taken), so
+  // that a hundred agents starting at once do not all probe for ports from id 0.
+  idl::DdsOptions client_options(idl::DdsOptions o) const {
     o.discovery_server = false;
+    if (o.participant_id < 0) {
+      constexpr int kAgentIds = idl::kMaxParticipantId - idl::kFirstAgentParticipantId + 1;
+      o.participant_id = idl::kFirstAgentParticipantId + static_cast<int>(id_ % kAgentIds);
+    }
     return o;
   }
   static Clock::duration seconds(double s) {

@@ -58,23 +58,28 @@ struct Inbox {
   std::deque<std::pair<swarm_dds::JoinRequest, rtps::GuidPrefix_t>> joins;
   std::deque<swarm_dds::CommDeliveries> deliveries;
   std::vector<rtps::GuidPrefix_t> dropped;  // participants whose lease expired
+  // The tick loop is woken once this many commands are queued (not by every command: each
+  // wake-up is a context switch, and those are most of a tick's cost).
+  std::size_t commands_wanted = 1;
 };
 
 template <typename Sample>
 class QueueListener : public dds::DataReaderListener {
  public:
-  using Push = std::function<void(Sample&&, const rtps::GuidPrefix_t&)>;
+  // Queues the sample (inbox locked); true if the tick loop should be woken for it.
+  using Push = std::function<bool(Sample&&, const rtps::GuidPrefix_t&)>;
   QueueListener(Inbox& inbox, Push push) : inbox_(inbox), push_(std::move(push)) {}
   void on_data_available(dds::DataReader* reader) override {
     Sample sample;
     dds::SampleInfo info;
     while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
+      bool wake = false;
       {
         std::lock_guard<std::mutex> lock(inbox_.mutex);
-        push_(std::move(sample), info.sample_identity.writer_guid().guidPrefix);
+        wake = push_(std::move(sample), info.sample_identity.writer_guid().guidPrefix);
       }
-      inbox_.changed.notify_all();
+      if (wake) inbox_.changed.notify_all();
     }
   }
 
@@ -126,15 +131,19 @@ class DistributedWorld {
         command_listener_(inbox_,
                           [this](swarm_dds::ActuatorCommand&& c, const rtps::GuidPrefix_t& p) {
                             inbox_.commands.emplace_back(std::move(c), p);
+                            return inbox_.commands.size() >= inbox_.commands_wanted;
                           }),
         join_listener_(inbox_, [this](swarm_dds::JoinRequest&& j, const rtps::GuidPrefix_t& p) {
           inbox_.joins.emplace_back(std::move(j), p);
+          return true;
         }),
         delivery_listener_(inbox_,
                            [this](swarm_dds::CommDeliveries&& d, const rtps::GuidPrefix_t&) {
                              inbox_.deliveries.push_back(std::move(d));
+                             return true;
                            }),
-        node_(server_options(options.dds), "world_server", &participant_listener_) {
+        discovery_(server_options(options.dds), "world_server_discovery", &participant_listener_),
+        node_(client_options(options.dds), "world_server", &node_listener_) {
     std::random_device rd;
     session_ = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^
                static_cast<std::uint64_t>(getpid());
@@ -154,19 +163,19 @@ class DistributedWorld {
     reply_writer_ = node_.writer(node_.topic<swarm_dds::JoinReplyPubSubType>(idl::topics::kJoinReply),
                                  reply_qos);
     world_state_writer_ = node_.writer(
-        node_.topic<swarm_dds::WorldStatePubSubType>(idl::topics::kWorldState), idl::stream_writer_qos(2));
+        node_.topic<swarm_dds::WorldStatePubSubType>(idl::topics::kWorldState), node_.stream_writer_qos(2));
     for (std::size_t r = 0; r < n_; ++r) {
       frame_writers_.push_back(node_.writer(
           node_.topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(static_cast<std::uint32_t>(r))),
-          idl::stream_writer_qos(2)));
+          node_.stream_writer_qos(2)));
     }
     auto join_qos = idl::state_reader_qos(4);
     node_.reader(node_.topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest), join_qos,
                  &join_listener_);
     command_reader_ = node_.reader(node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand),
-                                   idl::stream_reader_qos(4), &command_listener_);
+                                   node_.stream_reader_qos(4), &command_listener_);
     delivery_reader_ = node_.reader(
-        node_.topic<swarm_dds::CommDeliveriesPubSubType>(idl::topics::kDeliveries), idl::stream_reader_qos(4),
+        node_.topic<swarm_dds::CommDeliveriesPubSubType>(idl::topics::kDeliveries), node_.stream_reader_qos(4),
         &delivery_listener_);
 
     swarm_dds::RunConfig config;
@@ -223,7 +232,10 @@ class DistributedWorld {
           realtime ? next_step + std::chrono::duration_cast<Clock::duration>(period)
                    : Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                         std::chrono::duration<double>(wait_s));
-      wait_until(deadline, [&] { return realtime ? false : all_live_commands_in(); });
+      // Lockstep wakes up when every command can be in; realtime only at the period's end.
+      wait_until(
+          deadline, [&] { return !realtime && commands_missing() == 0; },
+          [&] { return realtime ? SIZE_MAX : std::max<std::size_t>(1, commands_missing()); });
       std::string missing;
       for (std::size_t r = 0; r < n_; ++r) {
         // Realtime uses each robot's latest command, even one answering an earlier tick.
@@ -280,33 +292,41 @@ class DistributedWorld {
  private:
   static idl::DdsOptions server_options(idl::DdsOptions o) {
     o.discovery_server = true;
-    if (o.participant_id < 0) o.participant_id = 0;
+    o.participant_id = idl::kDiscoveryParticipantId;
+    return o;
+  }
+  static idl::DdsOptions client_options(idl::DdsOptions o) {
+    o.discovery_server = false;
+    o.participant_id = idl::kWorldParticipantId;
     return o;
   }
 
-  // Waits until `done()` (checked after each event) or the deadline; false on timeout.
-  template <typename F>
-  bool wait_until(Clock::time_point deadline, F&& done) {
+  // Waits until `done()` (checked after each event) or the deadline; false on timeout. Queued
+  // commands wake the loop only once `commands_wanted()` of them are in.
+  template <typename F, typename W = std::size_t (*)()>
+  bool wait_until(Clock::time_point deadline, F&& done, W&& commands_wanted = [] { return std::size_t{1}; }) {
     for (;;) {
       handle_events();
       if (done()) return true;
       if (Clock::now() >= deadline || g_stop) return false;
+      const std::size_t wanted = commands_wanted();
       std::unique_lock<std::mutex> lock(inbox_.mutex);
-      if (inbox_.commands.empty() && inbox_.joins.empty() && inbox_.deliveries.empty() &&
-          inbox_.dropped.empty()) {
+      inbox_.commands_wanted = wanted;
+      if (inbox_.commands.size() < wanted && inbox_.joins.empty() &&
+          inbox_.deliveries.empty() && inbox_.dropped.empty()) {
         inbox_.changed.wait_until(lock, std::min(deadline, Clock::now() + std::chrono::milliseconds(50)));
       }
+      inbox_.commands_wanted = 1;
     }
   }
 
   // A robot whose agent is alive and ready gets frames and is waited for.
   bool active(std::size_t r) const { return slots_[r].live && slots_[r].ready; }
 
-  bool all_live_commands_in() const {
-    for (std::size_t r = 0; r < n_; ++r) {
-      if (active(r) && !have_command_[r]) return false;
-    }
-    return true;
+  std::size_t commands_missing() const {
+    std::size_t missing = 0;
+    for (std::size_t r = 0; r < n_; ++r) missing += active(r) && !have_command_[r];
+    return missing;
   }
 
   bool bridge_present() {
@@ -516,6 +536,12 @@ class DistributedWorld {
   QueueListener<swarm_dds::ActuatorCommand> command_listener_;
   QueueListener<swarm_dds::JoinRequest> join_listener_;
   QueueListener<swarm_dds::CommDeliveries> delivery_listener_;
+  idl::LoggingParticipantListener node_listener_{"world_server"};
+  // The discovery server: a participant of its own with the well-known GUID prefix, so that the
+  // world's endpoints live on a participant with an ordinary prefix, which tells the others it
+  // is on their host (the first bytes of a prefix are the host id) and lets them use shared
+  // memory; with the server's prefix every sample went over UDP loopback.
+  idl::DdsNode discovery_;
   idl::DdsNode node_;
   dds::DataWriter* config_writer_ = nullptr;
   dds::DataWriter* status_writer_ = nullptr;

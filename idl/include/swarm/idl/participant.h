@@ -26,14 +26,25 @@ struct DdsOptions {
   std::string discovery_host = "127.0.0.1";  ///< the world server's address
   int discovery_port = 0;            ///< the world server's discovery port; 0: port()
   bool discovery_server = false;     ///< this participant is the discovery server (the world)
-  /// RTPS participant id, which fixes the process's ports (-1: the first free one). The world
-  /// and the bridge use 0 and 1; agents take a free one (see robot_agent_main.cpp).
+  /// RTPS participant id, which fixes the process's ports; if taken, the next free one is used
+  /// (-1: the first free one after the world's). See kDiscoveryParticipantId and below.
   int participant_id = -1;
   double lease_s = 2.0;              ///< participant lease: a silent peer is dropped after it, s
 
   /// Default discovery port of a domain (17400 + domain id).
   int port() const { return discovery_port > 0 ? discovery_port : 17400 + domain_id; }
+  /// The whole run is on this host (the world is reached on loopback): shared memory only.
+  bool local() const { return discovery_host.rfind("127.", 0) == 0; }
 };
+
+/// RTPS participant ids (they fix each process's ports): the world's discovery server, the
+/// bridge, the world's endpoints, then agent k at kFirstAgentParticipantId + k.
+inline constexpr int kDiscoveryParticipantId = 0;
+inline constexpr int kBridgeParticipantId = 1;
+inline constexpr int kWorldParticipantId = 2;
+inline constexpr int kFirstAgentParticipantId = 3;
+/// The highest id whose ports stay inside the domain's port range (domain gain 1000).
+inline constexpr int kMaxParticipantId = 493;
 
 /// Reads DdsOptions from the environment (SWARM_DOMAIN, SWARM_DISCOVERY=host:port), keeping
 /// `base`'s values for variables that are not set.
@@ -46,10 +57,13 @@ void setup_process_logging(const std::string& name, const std::string& file);
 dds::DataWriterQos state_writer_qos();
 /// Reader side of state_writer_qos(), keeping `depth` samples per instance.
 dds::DataReaderQos state_reader_qos(int depth = 1);
-/// Reliable, volatile, keep-last `depth`: the per-tick streams.
-dds::DataWriterQos stream_writer_qos(int depth);
+/// Volatile, keep-last `depth`: the per-tick streams. Best effort over shared memory (one host),
+/// which loses a sample only when a receiver's queue overflows, without the acknowledgement
+/// traffic and timer wake-ups of reliable delivery (those were most of a tick's cost); reliable
+/// across hosts. A lost sample is never silent: the lockstep deadline counts it.
+dds::DataWriterQos stream_writer_qos(int depth, bool shared_memory);
 /// Reader side of stream_writer_qos().
-dds::DataReaderQos stream_reader_qos(int depth);
+dds::DataReaderQos stream_reader_qos(int depth, bool shared_memory);
 
 /// Logs QoS mismatches and liveliness losses of a participant's endpoints.
 class LoggingParticipantListener : public dds::DomainParticipantListener {
@@ -95,8 +109,27 @@ class DdsNode {
                           dds::DataReaderListener* listener = nullptr);
   /// The participant.
   dds::DomainParticipant* participant() { return participant_; }
+  /// Stream QoS for this node's transport (see stream_writer_qos()).
+  dds::DataWriterQos stream_writer_qos(int depth) const {
+    return idl::stream_writer_qos(depth, shared_memory_);
+  }
+  /// Reader side of stream_writer_qos().
+  dds::DataReaderQos stream_reader_qos(int depth) const {
+    return idl::stream_reader_qos(depth, shared_memory_);
+  }
 
  private:
+  // A participant with id qos.wire_protocol().participant_id, or nullptr if it cannot be made.
+  dds::DomainParticipant* create_participant(const DdsOptions& options,
+                                             dds::DomainParticipantQos qos,
+                                             dds::DomainParticipantListener* listener);
+
+  // Claims participant id `id` on this host for this process's lifetime (false: taken).
+  bool lock_participant_id(int domain_id, int id);
+  void unlock_participant_id();
+
+  bool shared_memory_;
+  int id_lock_fd_ = -1;
   dds::DomainParticipant* participant_ = nullptr;
   dds::Publisher* publisher_ = nullptr;
   dds::Subscriber* subscriber_ = nullptr;
