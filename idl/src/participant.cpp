@@ -46,6 +46,10 @@ void setup_process_logging(const std::string& name, const std::string& file) {
 
 namespace {
 
+// RTPS ports: kPortBase + kDomainPortGain * domain + 10 + 2 * participant id (+1 for user data).
+constexpr int kPortBase = 7400;
+constexpr int kDomainPortGain = 1000;
+
 // The most robots (instances of a keyed topic) one run may have.
 constexpr int kMaxInstances = 8192;
 
@@ -80,6 +84,16 @@ template <typename Qos>
 Qos stream_qos(Qos q, bool shared_memory) {
   if (shared_memory) q.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
   return q;
+}
+
+// Whether a participant with this id left its shared-memory port files behind (a live one, or a
+// dead one since the last `fastdds shm clean`).
+bool shared_memory_ports_used(int domain_id, int id) {
+  const int metatraffic = kPortBase + kDomainPortGain * domain_id + 10 + 2 * id;
+  for (const int port : {metatraffic, metatraffic + 1}) {
+    if (::access(("/dev/shm/fastrtps_port" + std::to_string(port)).c_str(), F_OK) == 0) return true;
+  }
+  return false;
 }
 
 // `want` bytes, or less if the kernel caps socket buffers lower (`limit_file` in /proc).
@@ -150,7 +164,8 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   // Ports: 7400 + 1000 * domain + 10 + 2 * participant id, so each domain has room for ~490
   // participants without running into the next domain's ports (the default gain, 250, leaves
   // 120: past that Fast DDS silently fails to create participants).
-  wire.port.domainIDGain = 1000;
+  wire.port.portBase = kPortBase;
+  wire.port.domainIDGain = kDomainPortGain;
   // No port "mutation": a participant gets exactly its id's ports or fails (and we try the next
   // id). Left to itself, Fast DDS starts every process at id 0 and moves ports by trial, and a
   // hundred processes starting at once then collided on shared-memory ports.
@@ -192,15 +207,22 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   if (shared_memory_) udp->interfaceWhiteList.push_back("127.0.0.1");
   qos.transport().user_transports.push_back(udp);
 
+  // First an id whose shared-memory ports were never used since the last clean-up: a process
+  // restarted on its killed predecessor's ports was not heard by peers that still held the old
+  // port open (it missed the discovery data for seconds or for good). Then any free id.
   const int first = options.participant_id >= 0 ? options.participant_id : kWorldParticipantId + 1;
-  for (int id = first; id <= kMaxParticipantId && !participant_; ++id) {
-    if (!lock_participant_id(options.domain_id, id)) continue;
-    wire.participant_id = id;
-    participant_ = create_participant(options, qos, listener);
-    if (!participant_) unlock_participant_id();
-    if (!participant_ && id == first) {
-      spdlog::info("{}: participant id {} is taken, trying the next ones", name, id);
+  for (int pass = 0; pass < 2 && !participant_; ++pass) {
+    for (int id = first; id <= kMaxParticipantId && !participant_; ++id) {
+      if (pass == 0 && shared_memory_ && shared_memory_ports_used(options.domain_id, id)) continue;
+      if (!lock_participant_id(options.domain_id, id)) continue;
+      wire.participant_id = id;
+      participant_ = create_participant(options, qos, listener);
+      if (!participant_) unlock_participant_id();
     }
+  }
+  if (participant_ && wire.participant_id != first) {
+    spdlog::info("{}: participant id {} was taken or used before; took {}", name, first,
+                 wire.participant_id);
   }
   if (!participant_) {
     throw std::runtime_error("cannot create the DDS participant " + name + " on domain " +

@@ -79,12 +79,17 @@ class Processes {
     return pid;
   }
 
-  pid_t start_world(const std::string& scenario, const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> args = {bin("world_server"), scenario, "--out", (dir_ / "run").string(),
-                                     "--domain", domain(), "--log", (dir_ / "world.log").string(),
+  // Starts a world server writing run directory `run` and log `world.log` (`<run>-world.log`
+  // for any other run); tick(), summary() and wait_for_log() follow the latest world.
+  pid_t start_world(const std::string& scenario, const std::vector<std::string>& extra = {},
+                    const std::string& run = "run") {
+    run_ = run;
+    world_log_ = run == "run" ? "world.log" : run + "-world.log";
+    std::vector<std::string> args = {bin("world_server"), scenario, "--out", (dir_ / run).string(),
+                                     "--domain", domain(), "--log", (dir_ / world_log_).string(),
                                      "--join-timeout", "60"};
     args.insert(args.end(), extra.begin(), extra.end());
-    return world_ = start("world", args);
+    return world_ = start("world-" + run, args);
   }
   pid_t start_bridge() {
     return start("bridge", {bin("comm_bridge"), "--domain", domain(), "--log",
@@ -115,7 +120,7 @@ class Processes {
 
   // The world's tick from its status file (-1 before it runs).
   long tick() const {
-    std::ifstream in(dir_ / "run" / "status.json");
+    std::ifstream in(dir_ / run_ / "status.json");
     if (!in) return -1;
     const auto s = nlohmann::json::parse(in, nullptr, false);
     if (s.is_discarded() || s.value("phase", "") == "waiting") return -1;
@@ -132,18 +137,19 @@ class Processes {
   bool wait_for_log(const std::string& text, double timeout_s = 30) {
     const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
     while (Clock::now() < deadline) {
-      if (slurp(dir_ / "world.log").find(text) != std::string::npos) return true;
+      if (slurp(dir_ / world_log_).find(text) != std::string::npos) return true;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     return false;
   }
-  nlohmann::json summary() const { return read_json(dir_ / "run" / "summary.json"); }
+  nlohmann::json summary() const { return read_json(dir_ / run_ / "summary.json"); }
 
  private:
   int domain_;
   fs::path dir_;
   std::map<pid_t, std::string> pids_;
   pid_t world_ = 0;
+  std::string run_ = "run", world_log_ = "world.log";
   int agents_started_ = 0;
 };
 
@@ -331,4 +337,33 @@ TEST_CASE("a realtime run is paced by the wall clock at its speed factor and use
   // 20 s simulated at 10x cannot take less than 2 s of wall time once running.
   REQUIRE(s["wall_time_s"].get<double>() - s["time_to_first_tick_s"].get<double>() >= 0.9 * 2.0);
   REQUIRE(s["distance_total_m"].get<double>() > 0.5);  // the robots moved on their commands
+}
+
+TEST_CASE("a restarted world is a new session: agents and bridge reset and the run is a fresh one",
+          "[distributed][faults]") {
+  Processes p(38);
+  // The first world would run for a long time; it is killed early.
+  const std::string first = p.write("first.yaml", small_scenario(4, 600.0));
+  const std::string second = p.write("second.yaml", small_scenario(4, 30.0));
+  const pid_t world = p.start_world(first);
+  p.start_bridge();
+  for (int r = 0; r < 4; ++r) p.start_agent(r);
+  REQUIRE(p.wait_for_tick(50));
+  kill(world, SIGKILL);
+  REQUIRE(p.wait(world, 5) == 128 + SIGKILL);
+  // The same agents and bridge serve the new world: they see a new session and start afresh.
+  p.start_world(second, {}, "run2");
+  const int rc = p.wait_world();
+  INFO("second world log:\n" << slurp(p.dir() / "run2-world.log") << "\nagent 1 log:\n"
+                              << slurp(p.dir() / "agent1-2.log"));
+  REQUIRE(rc == 0);
+  const auto s = p.summary();
+  REQUIRE(s["ticks"] == 300);
+  REQUIRE(s["missed_commands"] == 0);
+  REQUIRE(s["ticks_without_deliveries"] == 0);
+  REQUIRE(s["robots_lost"].empty());
+  // A fresh session: the same run as an uninterrupted one of the second scenario.
+  const std::string in_process = (p.dir() / "in_process").string();
+  REQUIRE(std::system((bin("swarm") + " run " + second + " --out " + in_process + " >/dev/null").c_str()) == 0);
+  CHECK(s["trajectory_hash"] == read_json(fs::path(in_process) / "summary.json")["trajectory_hash"]);
 }
