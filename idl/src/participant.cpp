@@ -198,7 +198,7 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   // default 208 KiB socket buffers (and lost discovery data is only repaired seconds later).
   qos.transport().use_builtin_transports = false;
   auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
-  shm->segment_size(4 * 1024 * 1024);
+  shm->segment_size(options.shm_segment_bytes);
   shm->port_queue_capacity(4096);  // a tick's commands of thousands of robots into one port
   qos.transport().user_transports.push_back(shm);
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();

@@ -2,6 +2,7 @@
 // from the run configuration the world publishes, joins with its robot id, then answers every
 // sensor frame with an actuator command. A new world session resets it.
 
+#include <sched.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -122,6 +123,9 @@ class Agent {
   // that a hundred agents starting at once do not all probe for ports from id 0.
   idl::DdsOptions client_options(idl::DdsOptions o) const {
     o.discovery_server = false;
+    // An agent sends one small command per tick: its segment need not be the world's 4 MiB, and
+    // every page of it counts in the agent's resident memory.
+    o.shm_segment_bytes = 2u << 20;
     if (o.participant_id < 0) {
       constexpr int kAgentIds = idl::kMaxParticipantId - idl::kFirstAgentParticipantId + 1;
       o.participant_id = idl::kFirstAgentParticipantId + static_cast<int>(id_ % kAgentIds);
@@ -277,6 +281,13 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   idl::setup_process_logging("robot_agent", log_file);
+  // Batch scheduling (for this thread and the Fast DDS threads it starts): a woken agent does
+  // not preempt the world or the bridge, which then write a tick's samples in one go. Fewer
+  // context switches: about +10 % ticks/s at 50 agents on 2 cores. Needs no privilege.
+  sched_param batch{};
+  if (sched_setscheduler(0, SCHED_BATCH, &batch) != 0) {
+    spdlog::debug("robot {}: batch scheduling not available", id);
+  }
   signal(SIGINT, [](int) { g_stop = true; });
   signal(SIGTERM, [](int) { g_stop = true; });
   try {

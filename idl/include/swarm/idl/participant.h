@@ -30,6 +30,8 @@ struct DdsOptions {
   /// (-1: the first free one after the world's). See kDiscoveryParticipantId and below.
   int participant_id = -1;
   double lease_s = 2.0;              ///< participant lease: a silent peer is dropped after it, s
+  /// Size of this process's shared-memory segment (what it sends waits there until read), bytes.
+  std::uint32_t shm_segment_bytes = 4u << 20;
 
   /// Default discovery port of a domain (17400 + domain id).
   int port() const { return discovery_port > 0 ? discovery_port : 17400 + domain_id; }
