@@ -180,53 +180,65 @@ int cmd_bench(const std::string& scenario, const std::string& robots, const std:
   return 0;
 }
 
-// Distributed runs (swarm launch) of each agent count: ticks/s once running, robot-steps/s,
-// time from launch to the first tick, resident memory per agent process.
+// Distributed runs (swarm launch) of each agent count, `repeat` times: median ticks/s once
+// running and median time from launch to the first tick, resident memory per agent process
+// (mean over agents and runs, and the largest).
 int cmd_bench_launch(const std::string& scenario, const std::string& agents, double duration,
-                     int domain, const std::string& json_out) {
+                     int repeat, int domain, const std::string& json_out) {
   const std::string self = fs::read_symlink("/proc/self/exe").string();
   const fs::path tmp = fs::temp_directory_path() / ("swarm-bench-launch-" + std::to_string(getpid()));
-  std::printf("distributed benchmark: %s, %.0f s simulated per run, DDS domain %d\n",
-              scenario.c_str(), duration, domain);
+  std::printf("distributed benchmark: %s, %.0f s simulated per run, median of %d, DDS domain %d\n",
+              scenario.c_str(), duration, repeat, domain);
   std::printf("%8s %10s %16s %14s %18s %18s %10s\n", "agents", "ticks/s", "robot_steps/s",
               "first_tick_s", "agent_rss_mean_MiB", "agent_rss_max_MiB", "missed");
   nlohmann::json rows = nlohmann::json::array();
   for (int n : parse_list(agents)) {
-    const fs::path out = tmp / std::to_string(n);
-    long ignored = 0;
-    const int rc = run_child({self, "launch", scenario, "--out", out.string(), "--domain",
-                              std::to_string(domain), "--set", "robots.count=" + std::to_string(n),
-                              "--set", "duration_s=" + std::to_string(duration)},
-                             ignored);
-    if (rc != 0) {
-      std::fprintf(stderr, "bench: launch of %d agents failed (exit %d); logs kept in %s\n", n, rc,
-                   out.c_str());
-      return 1;
-    }
-    std::ifstream sf(out / "summary.json");
-    const nlohmann::json s = nlohmann::json::parse(sf);
-    std::ifstream lf(out / "launch.json");
-    const nlohmann::json l = nlohmann::json::parse(lf);
+    std::vector<double> rates, firsts;
     double rss_sum = 0, rss_max = 0;
-    int count = 0;
-    for (auto& [name, p] : l["processes"].items()) {
-      if (name.rfind("robot_agent_", 0) != 0) continue;
-      const double mib = p["max_rss_kib"].get<double>() / 1024.0;
-      rss_sum += mib;
-      rss_max = std::max(rss_max, mib);
-      ++count;
+    int rss_count = 0;
+    unsigned long long missed = 0;
+    for (int i = 0; i < repeat; ++i) {
+      const fs::path out = tmp / (std::to_string(n) + "-" + std::to_string(i));
+      long ignored = 0;
+      const int rc = run_child({self, "launch", scenario, "--out", out.string(), "--domain",
+                                std::to_string(domain), "--set", "robots.count=" + std::to_string(n),
+                                "--set", "duration_s=" + std::to_string(duration)},
+                               ignored);
+      if (rc != 0) {
+        std::fprintf(stderr, "bench: launch of %d agents failed (exit %d); logs kept in %s\n", n,
+                     rc, out.c_str());
+        return 1;
+      }
+      std::ifstream sf(out / "summary.json");
+      const nlohmann::json s = nlohmann::json::parse(sf);
+      std::ifstream lf(out / "launch.json");
+      const nlohmann::json l = nlohmann::json::parse(lf);
+      for (auto& [name, p] : l["processes"].items()) {
+        if (name.rfind("robot_agent_", 0) != 0) continue;
+        const double mib = p["max_rss_kib"].get<double>() / 1024.0;
+        rss_sum += mib;
+        rss_max = std::max(rss_max, mib);
+        ++rss_count;
+      }
+      const double first = s["time_to_first_tick_s"].get<double>();
+      const double running = std::max(1e-9, s["wall_time_s"].get<double>() - first);
+      rates.push_back(s["ticks"].get<double>() / running);
+      firsts.push_back(first);
+      missed += s["missed_commands"].get<unsigned long long>();
+      fs::remove_all(out);
     }
-    const double first = s["time_to_first_tick_s"].get<double>();
-    const double running = std::max(1e-9, s["wall_time_s"].get<double>() - first);
-    const double tps = s["ticks"].get<double>() / running;
-    const double rss_mean = count ? rss_sum / count : 0.0;
+    std::sort(rates.begin(), rates.end());
+    std::sort(firsts.begin(), firsts.end());
+    const double tps = rates[rates.size() / 2];
+    const double first = firsts[firsts.size() / 2];
+    const double rss_mean = rss_count ? rss_sum / rss_count : 0.0;
     std::printf("%8d %10.1f %16.0f %14.2f %18.1f %18.1f %10llu\n", n, tps, tps * n, first, rss_mean,
-                rss_max, s["missed_commands"].get<unsigned long long>());
+                rss_max, missed);
     std::fflush(stdout);
-    rows.push_back({{"agents", n}, {"ticks_per_s", tps}, {"robot_steps_per_s", tps * n},
-                    {"time_to_first_tick_s", first}, {"agent_rss_mean_mib", rss_mean},
-                    {"agent_rss_max_mib", rss_max},
-                    {"missed_commands", s["missed_commands"]}});
+    rows.push_back({{"agents", n}, {"ticks_per_s", tps}, {"ticks_per_s_runs", rates},
+                    {"robot_steps_per_s", tps * n}, {"time_to_first_tick_s", first},
+                    {"agent_rss_mean_mib", rss_mean}, {"agent_rss_max_mib", rss_max},
+                    {"missed_commands", missed}});
   }
   fs::remove_all(tmp);
   if (!json_out.empty()) std::ofstream(json_out) << rows.dump(2) << "\n";
@@ -293,7 +305,7 @@ int main(int argc, char** argv) {
     }
     if (*bench) {
       if (!bench_launch.empty()) {
-        return cmd_bench_launch(bench_scenario, bench_launch, bench_duration, bench_domain,
+        return cmd_bench_launch(bench_scenario, bench_launch, bench_duration, bench_repeat, bench_domain,
                                 bench_json);
       }
       return cmd_bench(bench_scenario, bench_robots, bench_threads, bench_duration, bench_repeat,
