@@ -124,7 +124,8 @@ class Agent {
   idl::DdsOptions client_options(idl::DdsOptions o) const {
     o.discovery_server = false;
     // An agent sends one small command per tick: its segment need not be the world's 4 MiB, and
-    // every page of it counts in the agent's resident memory.
+    // every page of it counts in its resident memory. 512 KiB was too small: the discovery data
+    // an agent sends waits there until a busy discovery server reads it.
     o.shm_segment_bytes = 2u << 20;
     if (o.participant_id < 0) {
       constexpr int kAgentIds = idl::kMaxParticipantId - idl::kFirstAgentParticipantId + 1;
