@@ -34,4 +34,5 @@ add_dependencies(test_cli swarm)
 
 # The distributed tests start the world server, the comm bridge and agents, and swarm launch.
 add_dependencies(test_distributed swarm world_server comm_bridge robot_agent)
+target_include_directories(test_distributed PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 add_dependencies(test_experiment swarm)

@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "swarm/idl/participant_ids.h"
 #include "swarm/world/run_output.h"
 #include "swarm/world/scenario.h"
 
@@ -107,10 +108,12 @@ std::optional<int> LaunchCommand::run() {
   const std::string dom = std::to_string(domain), lease = std::to_string(lease_s_);
   const std::string logs = out + "/logs/";
 
-  // Stale shared-memory segments of killed runs would otherwise pile up in /dev/shm.
+  // Stale shared-memory segments of killed runs would otherwise pile up in /dev/shm; and port
+  // files of this domain's dead processes would make its agents skip their participant ids.
   if (system("fastdds shm clean >/dev/null 2>&1") != 0) {
     std::fprintf(stderr, "launch: 'fastdds shm clean' failed (is fastdds-tools installed?)\n");
   }
+  idl::remove_stale_port_files(domain);
 
   struct sigaction sa {};
   sa.sa_handler = [](int) { g_interrupted = 1; };

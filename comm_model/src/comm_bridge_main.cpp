@@ -6,8 +6,10 @@
 
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <memory>
 #include <mutex>
 #include <optional>
 
@@ -22,24 +24,21 @@ namespace {
 using namespace swarm;
 namespace dds = idl::dds;
 
+using Clock = std::chrono::steady_clock;
 std::atomic<bool> g_stop{false};
 
 class Bridge : public dds::DataReaderListener {
  public:
   explicit Bridge(const idl::DdsOptions& options)
-      : participant_listener_("comm_bridge"), node_(client(options), "comm_bridge", &participant_listener_) {
-    deliveries_writer_ = node_.writer(
-        node_.topic<swarm_dds::CommDeliveriesPubSubType>(idl::topics::kDeliveries), node_.stream_writer_qos(4));
-    config_reader_ = node_.reader(node_.topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
-                                  idl::state_reader_qos(), this);
-    state_reader_ = node_.reader(node_.topic<swarm_dds::WorldStatePubSubType>(idl::topics::kWorldState),
-                                 node_.stream_reader_qos(2), this);
-    status_reader_ = node_.reader(node_.topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
-                                  idl::state_reader_qos(), this);
+      : participant_listener_("comm_bridge"), options_(options) {
+    connect();
   }
 
   void on_data_available(dds::DataReader* reader) override {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!connected_) return;
+    heard_world_ = true;
+    last_heard_ = Clock::now();
     dds::SampleInfo info;
     if (reader == config_reader_) {
       swarm_dds::RunConfig c;
@@ -73,12 +72,45 @@ class Bridge : public dds::DataReaderListener {
   // Runs until the world says the run is finished or a signal arrives.
   int run() {
     std::unique_lock<std::mutex> lock(mutex_);
-    while (!g_stop && !finished_) changed_.wait_for(lock, std::chrono::milliseconds(100));
+    while (!g_stop && !finished_) {
+      changed_.wait_for(lock, std::chrono::milliseconds(100));
+      // A world heard before has gone silent: start over with a new participant (a restarted
+      // world's discovery server reopens its shared-memory port, which the old participant
+      // would go on writing to unheard).
+      if (heard_world_ && Clock::now() - last_heard_ > kWorldSilence) {
+        spdlog::warn("comm bridge: nothing from the world for {} s, reconnecting",
+                     std::chrono::duration<double>(kWorldSilence).count());
+        connected_ = false;
+        lock.unlock();
+        connect();
+        lock.lock();
+        params_.reset();
+        heard_world_ = false;
+        connected_ = true;
+      }
+    }
     spdlog::info("comm bridge: routed {} ticks", ticks_);
     return g_stop ? 130 : 0;
   }
 
  private:
+  static constexpr std::chrono::seconds kWorldSilence{3};
+
+  // (Re)creates the participant and its endpoints; without mutex_ held (destroying a
+  // participant waits for its listener threads, which take mutex_).
+  void connect() {
+    node_.reset();
+    node_ = std::make_unique<idl::DdsNode>(client(options_), "comm_bridge", &participant_listener_);
+    deliveries_writer_ = node_->writer(
+        node_->topic<swarm_dds::CommDeliveriesPubSubType>(idl::topics::kDeliveries), node_->stream_writer_qos(4));
+    config_reader_ = node_->reader(node_->topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
+                                   idl::state_reader_qos(), this);
+    state_reader_ = node_->reader(node_->topic<swarm_dds::WorldStatePubSubType>(idl::topics::kWorldState),
+                                  node_->stream_reader_qos(2), this);
+    status_reader_ = node_->reader(node_->topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
+                                   idl::state_reader_qos(), this);
+  }
+
   static idl::DdsOptions client(idl::DdsOptions o) {
     o.discovery_server = false;
     if (o.participant_id < 0) o.participant_id = idl::kBridgeParticipantId;
@@ -93,8 +125,12 @@ class Bridge : public dds::DataReaderListener {
   bool finished_ = false;
   std::uint64_t ticks_ = 0;
   swarm_dds::CommDeliveries sample_;
+  bool connected_ = true;     // false while the participant is being replaced
+  bool heard_world_ = false;  // a world has been heard since the last (re)connect
+  Clock::time_point last_heard_{};
   idl::LoggingParticipantListener participant_listener_;
-  idl::DdsNode node_;
+  idl::DdsOptions options_;
+  std::unique_ptr<idl::DdsNode> node_;
   dds::DataWriter* deliveries_writer_ = nullptr;
   dds::DataReader* config_reader_ = nullptr;
   dds::DataReader* state_reader_ = nullptr;

@@ -11,8 +11,6 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
-#include <fcntl.h>
-#include <sys/file.h>
 #include <unistd.h>
 #include <sstream>
 #include <stdexcept>
@@ -45,10 +43,6 @@ void setup_process_logging(const std::string& name, const std::string& file) {
 }
 
 namespace {
-
-// RTPS ports: kPortBase + kDomainPortGain * domain + 10 + 2 * participant id (+1 for user data).
-constexpr int kPortBase = 7400;
-constexpr int kDomainPortGain = 1000;
 
 // The most robots (instances of a keyed topic) one run may have.
 constexpr int kMaxInstances = 8192;
@@ -89,7 +83,7 @@ Qos stream_qos(Qos q, bool shared_memory) {
 // Whether a participant with this id left its shared-memory port files behind (a live one, or a
 // dead one since the last `fastdds shm clean`).
 bool shared_memory_ports_used(int domain_id, int id) {
-  const int metatraffic = kPortBase + kDomainPortGain * domain_id + 10 + 2 * id;
+  const int metatraffic = metatraffic_port(domain_id, id);
   for (const int port : {metatraffic, metatraffic + 1}) {
     if (::access(("/dev/shm/fastrtps_port" + std::to_string(port)).c_str(), F_OK) == 0) return true;
   }
@@ -214,7 +208,7 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   for (int pass = 0; pass < 2 && !participant_; ++pass) {
     for (int id = first; id <= kMaxParticipantId && !participant_; ++id) {
       if (pass == 0 && shared_memory_ && shared_memory_ports_used(options.domain_id, id)) continue;
-      if (!lock_participant_id(options.domain_id, id)) continue;
+      if (!claim_participant_id(options.domain_id, id)) continue;
       wire.participant_id = id;
       participant_ = create_participant(options, qos, listener);
       if (!participant_) unlock_participant_id();
@@ -287,18 +281,12 @@ DdsNode::~DdsNode() {
 }
 
 // Shared-memory ports do not refuse a second owner the way UDP ports do (the second process
-// just never receives), so participant ids are claimed with a lock file first. The kernel drops
-// the lock when the process dies, even by SIGKILL, so a restarted process can take the id again.
-bool DdsNode::lock_participant_id(int domain_id, int id) {
-  const std::string path = "/dev/shm/swarmsim_domain" + std::to_string(domain_id) +
-                           "_participant" + std::to_string(id) + ".lock";
-  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-  if (fd < 0) return true;  // no lock directory: rely on Fast DDS's own port checks
-  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-    ::close(fd);
-    return false;
-  }
-  id_lock_fd_ = fd;
+// just never receives), so participant ids are claimed with a lock file first (the kernel drops
+// it when the process dies, even by SIGKILL, so a restarted process can take the id again).
+bool DdsNode::claim_participant_id(int domain_id, int id) {
+  const int fd = lock_participant_id(domain_id, id);
+  if (fd == -1) return false;
+  id_lock_fd_ = fd >= 0 ? fd : -1;  // -2: no lock directory, rely on Fast DDS's port checks
   return true;
 }
 

@@ -59,22 +59,30 @@ class Agent {
         reply_listener_([this](const swarm_dds::JoinReply& r) { on_reply(r); }),
         status_listener_([this](const swarm_dds::RunStatus& s) { on_status(s); }),
         frame_listener_([this](const swarm_dds::SensorFrame& f) { on_frame(f); }),
-        node_(client_options(dds_options), "robot_agent_" + std::to_string(id),
-              &participant_listener_) {
+        dds_options_(dds_options) {
     std::random_device rd;
     agent_session_ = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^ static_cast<std::uint64_t>(getpid());
-    join_writer_ = node_.writer(node_.topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest),
+    connect();
+  }
+
+  // (Re)creates the participant and its endpoints. Called without mutex_ held: destroying a
+  // participant waits for its listener threads, which take mutex_.
+  void connect() {
+    node_.reset();
+    node_ = std::make_unique<idl::DdsNode>(client_options(dds_options_),
+                                           "robot_agent_" + std::to_string(id_), &participant_listener_);
+    join_writer_ = node_->writer(node_->topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest),
                                 idl::state_writer_qos());
-    command_writer_ = node_.writer(
-        node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand), node_.stream_writer_qos(4));
-    frame_reader_ = node_.reader(node_.topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(id)),
-                 node_.stream_reader_qos(2), &frame_listener_);
+    command_writer_ = node_->writer(
+        node_->topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand), node_->stream_writer_qos(4));
+    frame_reader_ = node_->reader(node_->topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(id_)),
+                 node_->stream_reader_qos(2), &frame_listener_);
     auto reply_qos = idl::state_reader_qos(4);
-    node_.reader(node_.topic<swarm_dds::JoinReplyPubSubType>(idl::topics::kJoinReply), reply_qos,
+    node_->reader(node_->topic<swarm_dds::JoinReplyPubSubType>(idl::topics::kJoinReply), reply_qos,
                  &reply_listener_);
-    node_.reader(node_.topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
+    node_->reader(node_->topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
                  idl::state_reader_qos(), &status_listener_);
-    node_.reader(node_.topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
+    node_->reader(node_->topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
                  idl::state_reader_qos(), &config_listener_);
   }
 
@@ -106,6 +114,22 @@ class Agent {
       if (config_ && !joined_ && !refused_ && Clock::now() - last_join_ > std::chrono::seconds(2) &&
           endpoints_matched()) {
         send_join();
+      }
+      // Nothing from a world heard before for a while: it died (or this process was stopped).
+      // Start over with a new participant: a restarted world's discovery server reopens its
+      // shared-memory port, which the old participant would go on writing to unheard.
+      if (heard_world_ && Clock::now() - last_heard_ > seconds(rejoin_s_)) {
+        spdlog::warn("robot {}: nothing from the world for {:.1f} s, reconnecting", id_, rejoin_s_);
+        connected_ = false;
+        lock.unlock();
+        connect();
+        lock.lock();
+        config_.reset();
+        controller_.reset();
+        joined_ = running_ = heard_world_ = false;
+        connected_ = true;
+        last_join_ = Clock::time_point{};
+        continue;
       }
       // No frame for a while during a run: the world may have dropped this robot (e.g. after
       // the process was stopped); ask to join again, which restarts the controller.
@@ -152,8 +176,17 @@ class Agent {
     last_join_ = Clock::now();
   }
 
+  // Called with mutex_ held by every sample from the world.
+  bool heard_from_world() {
+    if (!connected_) return false;
+    heard_world_ = true;
+    last_heard_ = Clock::now();
+    return true;
+  }
+
   void on_config(const swarm_dds::RunConfig& c) {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!heard_from_world()) return;
     if (config_ && config_->world_session() == c.world_session()) return;
     if (config_) spdlog::info("robot {}: new world session {:016x}: resetting", id_, c.world_session());
     config_ = c;
@@ -171,6 +204,7 @@ class Agent {
 
   void on_reply(const swarm_dds::JoinReply& r) {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!heard_from_world()) return;
     if (r.robot_id() != id_ || r.agent_session() != agent_session_ || !config_ ||
         r.world_session() != config_->world_session() || joined_) {
       return;
@@ -198,6 +232,7 @@ class Agent {
 
   void on_status(const swarm_dds::RunStatus& s) {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!heard_from_world()) return;
     if (!config_ || s.world_session() != config_->world_session()) return;
     const bool running = s.phase() == 1;
     if (running && !running_) last_frame_ = Clock::now();  // the watchdog starts with the run
@@ -208,6 +243,7 @@ class Agent {
 
   void on_frame(const swarm_dds::SensorFrame& sample) {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!heard_from_world()) return;
     if (!joined_ || !controller_ || !config_ || sample.world_session() != config_->world_session() ||
         sample.robot_id() != id_) {
       return;
@@ -245,6 +281,9 @@ class Agent {
   std::optional<swarm_dds::RunConfig> config_;
   std::unique_ptr<Controller> controller_;
   bool joined_ = false, running_ = false, finished_ = false, refused_ = false;
+  bool connected_ = true;     // false while the participant is being replaced
+  bool heard_world_ = false;  // a world has been heard since the last (re)connect
+  Clock::time_point last_heard_{};
   std::string refusal_;
   std::uint64_t steps_ = 0;
   Clock::time_point last_frame_{}, last_join_{};
@@ -257,7 +296,8 @@ class Agent {
   CallbackListener<swarm_dds::JoinReply> reply_listener_;
   CallbackListener<swarm_dds::RunStatus> status_listener_;
   CallbackListener<swarm_dds::SensorFrame> frame_listener_;
-  idl::DdsNode node_;
+  idl::DdsOptions dds_options_;
+  std::unique_ptr<idl::DdsNode> node_;
   dds::DataWriter* join_writer_ = nullptr;
   dds::DataWriter* command_writer_ = nullptr;
   dds::DataReader* frame_reader_ = nullptr;

@@ -18,6 +18,8 @@
 #include <string>
 #include <thread>
 
+#include "swarm/idl/participant_ids.h"
+
 extern char** environ;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -45,6 +47,7 @@ class Processes {
   explicit Processes(int domain) : domain_(domain) {
     char tmpl[] = "/tmp/swarm-dist-XXXXXX";
     dir_ = mkdtemp(tmpl);
+    swarm::idl::remove_stale_port_files(domain);  // of earlier runs on this domain, as launch does
   }
   ~Processes() {
     for (auto& [pid, name] : pids_) kill(pid, SIGKILL);

@@ -264,7 +264,11 @@ class DistributedWorld {
         ++ticks_without_deliveries_;
       }
       recorder.observe(world_, deliveries.stats, telemetry_);
-      if ((t + 1) % 10 == 0 || t + 1 == total) publish_status(t + 1);
+      // Every 10 ticks, and at least twice a second: agents and bridge take a silent world for
+      // a dead one.
+      if ((t + 1) % 10 == 0 || t + 1 == total || Clock::now() - last_status_ > std::chrono::milliseconds(500)) {
+        publish_status(t + 1);
+      }
       if (realtime) {
         next_step += std::chrono::duration_cast<Clock::duration>(period);
         std::this_thread::sleep_until(next_step);
@@ -504,6 +508,7 @@ class DistributedWorld {
   }
 
   void publish_status(Tick tick) {
+    last_status_ = Clock::now();
     swarm_dds::RunStatus s;
     s.world_session(session_);
     s.tick(tick);
@@ -556,6 +561,7 @@ class DistributedWorld {
   int phase_ = 0;
   Tick tick_ = 0;
   std::size_t joined_ = 0;
+  Clock::time_point last_status_{};
   std::vector<Slot> slots_;
   std::vector<ActuatorCommand> commands_;
   std::vector<bool> have_command_;     // commands_[r] answers this tick

@@ -16,6 +16,8 @@
 #include <memory>
 #include <string>
 
+#include "swarm/idl/participant_ids.h"
+
 namespace swarm::idl {
 
 namespace dds = eprosima::fastdds::dds;
@@ -39,14 +41,6 @@ struct DdsOptions {
   bool local() const { return discovery_host.rfind("127.", 0) == 0; }
 };
 
-/// RTPS participant ids (they fix each process's ports): the world's discovery server, the
-/// bridge, the world's endpoints, then agent k at kFirstAgentParticipantId + k.
-inline constexpr int kDiscoveryParticipantId = 0;
-inline constexpr int kBridgeParticipantId = 1;
-inline constexpr int kWorldParticipantId = 2;
-inline constexpr int kFirstAgentParticipantId = 3;
-/// The highest id whose ports stay inside the domain's port range (domain gain 1000).
-inline constexpr int kMaxParticipantId = 493;
 
 /// Reads DdsOptions from the environment (SWARM_DOMAIN, SWARM_DISCOVERY=host:port), keeping
 /// `base`'s values for variables that are not set.
@@ -127,7 +121,7 @@ class DdsNode {
                                              dds::DomainParticipantListener* listener);
 
   // Claims participant id `id` on this host for this process's lifetime (false: taken).
-  bool lock_participant_id(int domain_id, int id);
+  bool claim_participant_id(int domain_id, int id);
   void unlock_participant_id();
 
   bool shared_memory_;
