@@ -147,6 +147,19 @@ def _panel_title(exp, group, mech):
 
 # ---- Density ---------------------------------------------------------------------------------
 
+def _plot_against_density(ax, exp, runs, value):
+    """One line per mechanism: mean of value(run) at each density, with a ±1 std band."""
+    for i, mech in enumerate(exp.mechanisms):
+        sel = [r for r in runs if exp.mech(r) == mech]
+        xs = sorted({exp.value(r, exp.x_col) for r in sel})
+        stats = [_mean_std([value(r) for r in sel if exp.value(r, exp.x_col) == x]) for x in xs]
+        m = np.array([st[0] for st in stats])
+        sd = np.array([st[1] for st in stats])
+        colour = common.mechanism_colour(mech, i)
+        ax.plot(xs, m, "o-", color=colour, label=common.mechanism_label(mech) or None)
+        ax.fill_between(xs, m - sd, m + sd, color=colour, alpha=0.15, lw=0)
+
+
 def plot_density(exp, written, skipped):
     if not exp.x_col:
         skipped.append("density figures (no density column among the conditions)")
@@ -157,20 +170,9 @@ def plot_density(exp, written, skipped):
         runs = exp.selection(group)
         if perf:
             fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
-            for i, mech in enumerate(exp.mechanisms):
-                sel = [r for r in runs if exp.mech(r) == mech]
-                xs = sorted({exp.value(r, exp.x_col) for r in sel})
-                for ax, per_robot in zip(axes, (False, True)):
-                    stats = []
-                    for x in xs:
-                        vals = [perf(r) / exp.minutes(r) / (exp.value(r, "robots") if per_robot else 1)
-                                for r in sel if exp.value(r, exp.x_col) == x]
-                        stats.append(_mean_std(vals))
-                    m = np.array([s[0] for s in stats])
-                    s = np.array([s[1] for s in stats])
-                    colour = common.mechanism_colour(mech, i)
-                    ax.plot(xs, m, "o-", color=colour, label=common.mechanism_label(mech) or None)
-                    ax.fill_between(xs, m - s, m + s, color=colour, alpha=0.15, lw=0)
+            _plot_against_density(axes[0], exp, runs, lambda r: perf(r) / exp.minutes(r))
+            _plot_against_density(axes[1], exp, runs,
+                                  lambda r: perf(r) / exp.minutes(r) / exp.value(r, "robots"))
             axes[0].set_ylabel(f"{label} per minute (swarm)")
             axes[1].set_ylabel(f"{label} per robot per minute")
             for ax in axes:
@@ -185,16 +187,7 @@ def plot_density(exp, written, skipped):
             _save(fig, exp, f"density_round_trips{_suffix(exp, group)}.png", written)
         if "nest_error_mean_m" in exp.columns:
             fig, ax = plt.subplots(figsize=(7, 4.6))
-            for i, mech in enumerate(exp.mechanisms):
-                sel = [r for r in runs if exp.mech(r) == mech]
-                xs = sorted({exp.value(r, exp.x_col) for r in sel})
-                stats = [_mean_std([exp.value(r, "nest_error_mean_m") for r in sel
-                                    if exp.value(r, exp.x_col) == x]) for x in xs]
-                m = np.array([s[0] for s in stats])
-                s = np.array([s[1] for s in stats])
-                colour = common.mechanism_colour(mech, i)
-                ax.plot(xs, m, "o-", color=colour, label=common.mechanism_label(mech) or None)
-                ax.fill_between(xs, m - s, m + s, color=colour, alpha=0.15, lw=0)
+            _plot_against_density(ax, exp, runs, lambda r: exp.value(r, "nest_error_mean_m"))
             ax.set_xlabel(xname)
             ax.set_ylabel("mean error of the nest estimate (m)")
             ax.set_ylim(bottom=0)
