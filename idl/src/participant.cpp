@@ -85,7 +85,7 @@ Qos stream_qos(Qos q, bool shared_memory) {
 bool shared_memory_ports_used(int domain_id, int id) {
   const int metatraffic = metatraffic_port(domain_id, id);
   for (const int port : {metatraffic, metatraffic + 1}) {
-    if (::access(("/dev/shm/fastrtps_port" + std::to_string(port)).c_str(), F_OK) == 0) return true;
+    if (::access(shared_memory_port_file(port).c_str(), F_OK) == 0) return true;
   }
   return false;
 }

@@ -29,6 +29,11 @@ inline int metatraffic_port(int domain_id, int id) {
   return kPortBase + kDomainPortGain * domain_id + 10 + 2 * id;
 }
 
+/// Fast DDS's shared-memory port file of `port` (its lock and mutex files add suffixes).
+inline std::string shared_memory_port_file(int port) {
+  return "/dev/shm/fastrtps_port" + std::to_string(port);
+}
+
 /// The lock file by which a process claims participant `id` of `domain_id` on this host.
 inline std::string participant_lock_path(int domain_id, int id) {
   return "/dev/shm/swarmsim_domain" + std::to_string(domain_id) + "_participant" +
@@ -58,7 +63,7 @@ inline int remove_stale_port_files(int domain_id) {
     if (fd == -1) continue;  // a live process owns this id
     const int port = metatraffic_port(domain_id, id);
     for (const int p : {port, port + 1}) {
-      const std::string base = "/dev/shm/fastrtps_port" + std::to_string(p);
+      const std::string base = shared_memory_port_file(p);
       for (const std::string& f : {base, base + "_el", base + "_sl", "/dev/shm/sem.fastrtps_port" +
                                                                           std::to_string(p) + "_mutex"}) {
         removed += std::remove(f.c_str()) == 0;
