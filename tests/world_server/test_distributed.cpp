@@ -290,8 +290,9 @@ TEST_CASE("a stopped agent makes the world step at the deadline and count the mi
 TEST_CASE("a second agent with a live id is refused, and a NaN speed is counted as rejected",
           "[distributed][faults]") {
   Processes p(35);
-  // Long enough for the second agent to be answered before the run ends.
-  const std::string sc = p.write("refuse.yaml", small_scenario(3, 600.0));
+  // Long enough for the second agent to be answered before the run ends: 3 agents now run
+  // ~1500 ticks/s, and under the full suite's load 6000 ticks once ended first.
+  const std::string sc = p.write("refuse.yaml", small_scenario(3, 3000.0));
   p.start_world(sc);
   p.start_bridge();
   p.start_agent(0);
