@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
@@ -30,6 +31,15 @@ DdsOptions dds_options_from_env(DdsOptions base) {
   return base;
 }
 
+bool wait_for_discovery_server(const DdsOptions& options, const std::string& who,
+                               const std::function<bool()>& stop) {
+  if (!options.local()) return true;
+  return wait_for_live_listener(
+      options.port(), stop,
+      [&] { spdlog::info("{}: waiting for the world server on DDS domain {}", who, options.domain_id); },
+      std::chrono::seconds(5));
+}
+
 void setup_process_logging(const std::string& name, const std::string& file) {
   std::vector<spdlog::sink_ptr> sinks;
   auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
@@ -37,7 +47,12 @@ void setup_process_logging(const std::string& name, const std::string& file) {
   sinks.push_back(console);
   if (!file.empty()) sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(file, true));
   auto logger = std::make_shared<spdlog::logger>(name, sinks.begin(), sinks.end());
-  logger->set_level(std::getenv("SWARM_DEBUG") ? spdlog::level::debug : spdlog::level::info);
+  const bool debug = std::getenv("SWARM_DEBUG") != nullptr;
+  logger->set_level(debug ? spdlog::level::debug : spdlog::level::info);
+  // Fast DDS prints its own log to stdout (the process's .out file): errors only, unless
+  // debugging, then warnings too (transport trouble, discovery database complaints).
+  eprosima::fastdds::dds::Log::SetVerbosity(debug ? eprosima::fastdds::dds::Log::Kind::Warning
+                                                  : eprosima::fastdds::dds::Log::Kind::Error);
   logger->flush_on(spdlog::level::info);
   spdlog::set_default_logger(logger);
 }
@@ -204,9 +219,12 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   // First an id whose shared-memory ports were never used since the last clean-up: a process
   // restarted on its killed predecessor's ports was not heard by peers that still held the old
   // port open (it missed the discovery data for seconds or for good). Then any free id.
+  // The discovery server takes its id or none: if a live process holds it, another world runs
+  // on this domain.
   const int first = options.participant_id >= 0 ? options.participant_id : kWorldParticipantId + 1;
-  for (int pass = 0; pass < 2 && !participant_; ++pass) {
-    for (int id = first; id <= kMaxParticipantId && !participant_; ++id) {
+  const int last = options.discovery_server ? first : kMaxParticipantId;
+  for (int pass = options.discovery_server ? 1 : 0; pass < 2 && !participant_; ++pass) {
+    for (int id = first; id <= last && !participant_; ++id) {
       if (pass == 0 && shared_memory_ && shared_memory_ports_used(options.domain_id, id)) continue;
       if (!claim_participant_id(options.domain_id, id)) continue;
       wire.participant_id = id;
@@ -217,6 +235,11 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   if (participant_ && wire.participant_id != first) {
     spdlog::info("{}: participant id {} was taken or used before; took {}", name, first,
                  wire.participant_id);
+  }
+  if (!participant_ && options.discovery_server) {
+    throw std::runtime_error("cannot create the discovery server on DDS domain " +
+                             std::to_string(options.domain_id) + ": is another world server " +
+                             "running on it? (use another --domain)");
   }
   if (!participant_) {
     throw std::runtime_error("cannot create the DDS participant " + name + " on domain " +

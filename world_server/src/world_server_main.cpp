@@ -574,6 +574,32 @@ class DistributedWorld {
   std::uint64_t ticks_without_deliveries_ = 0;
 };
 
+// A world started right after one that was killed: the killed world's clients still hold its
+// discovery server's shared-memory port, and Fast DDS in them re-creates the port when it finds
+// its reader dead; a new server that opened it meanwhile could have it re-created from under it
+// and never hear anyone. They let go once they notice the silence (3 s by default), then wait
+// for the new server before they open its port again. So wait (a while at most) until no other
+// process maps the port, unless a live server already reads it (that is refused below).
+void wait_for_dead_worlds_clients(const idl::DdsOptions& dds) {
+  const int port = dds.port();
+  if (idl::port_reader(port) == idl::PortReader::alive) return;
+  constexpr auto kAtMost = std::chrono::seconds(10);
+  const auto start = std::chrono::steady_clock::now();
+  bool reported = false;
+  while (!g_stop && idl::port_mapped_by_others(port) &&
+         std::chrono::steady_clock::now() - start < kAtMost) {
+    if (!reported) {
+      spdlog::info("waiting (at most {} s) for the clients of a world that died on domain {} to "
+                   "let go of its discovery port", kAtMost.count(), dds.domain_id);
+      reported = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  if (reported) {
+    spdlog::info("waited {:.1f} s", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -596,6 +622,13 @@ int main(int argc, char** argv) {
     if (opt.seed) sets.push_back("seed=" + std::to_string(*opt.seed));
     const Scenario scenario = load_scenario(opt.scenario, sets);
     if (!opt.out.empty()) make_run_dir(opt.out);
+    if (opt.dds.local()) wait_for_dead_worlds_clients(opt.dds);
+    // What a killed world (or its killed agents) left in /dev/shm: a new world must not reuse
+    // its discovery port, and agents skip ids whose port files exist.
+    if (const int n = idl::remove_stale_port_files(opt.dds.domain_id, opt.dds.port())) {
+      spdlog::info("removed {} shared-memory port files that dead processes of domain {} left",
+                   n, opt.dds.domain_id);
+    }
     DistributedWorld world(scenario, opt);
     return world.run();
   } catch (const ScenarioError& e) {

@@ -12,6 +12,7 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -36,7 +37,7 @@ struct DdsOptions {
   std::uint32_t shm_segment_bytes = 4u << 20;
 
   /// Default discovery port of a domain (17400 + domain id).
-  int port() const { return discovery_port > 0 ? discovery_port : 17400 + domain_id; }
+  int port() const { return discovery_port > 0 ? discovery_port : kDiscoveryPortBase + domain_id; }
   /// The whole run is on this host (the world is reached on loopback): shared memory only.
   bool local() const { return discovery_host.rfind("127.", 0) == 0; }
 };
@@ -45,6 +46,13 @@ struct DdsOptions {
 /// Reads DdsOptions from the environment (SWARM_DOMAIN, SWARM_DISCOVERY=host:port), keeping
 /// `base`'s values for variables that are not set.
 DdsOptions dds_options_from_env(DdsOptions base);
+
+/// Waits, in a run on one host, until the world's discovery server is up (its shared-memory
+/// port has a live reader): a client opens the server's port only then, so that it never holds
+/// a dead world's port while a new server opens it (see shared_memory_ports.h). Logs that
+/// `who` waits every 5 s; false if `stop()` became true first. Across hosts: true at once.
+bool wait_for_discovery_server(const DdsOptions& options, const std::string& who,
+                               const std::function<bool()>& stop);
 
 /// Logs `name`'s info and above to `file` (if not empty), warnings and errors to stderr.
 void setup_process_logging(const std::string& name, const std::string& file);

@@ -9,6 +9,8 @@
 #include <cstdio>
 #include <string>
 
+#include "swarm/idl/shared_memory_ports.h"
+
 namespace swarm::idl {
 
 /// RTPS participant ids (they fix each process's ports): the world's discovery server, the
@@ -20,6 +22,9 @@ inline constexpr int kFirstAgentParticipantId = 3;
 /// The highest id whose ports stay inside the domain's port range.
 inline constexpr int kMaxParticipantId = 493;
 
+/// The world's discovery server listens on kDiscoveryPortBase + domain unless told otherwise.
+inline constexpr int kDiscoveryPortBase = 17400;
+
 /// RTPS ports: kPortBase + kDomainPortGain * domain + 10 + 2 * id (+1 for user data).
 inline constexpr int kPortBase = 7400;
 inline constexpr int kDomainPortGain = 1000;
@@ -27,11 +32,6 @@ inline constexpr int kDomainPortGain = 1000;
 /// Metatraffic unicast port of participant `id` (its user-data port is one more).
 inline int metatraffic_port(int domain_id, int id) {
   return kPortBase + kDomainPortGain * domain_id + 10 + 2 * id;
-}
-
-/// Fast DDS's shared-memory port file of `port` (its lock and mutex files add suffixes).
-inline std::string shared_memory_port_file(int port) {
-  return "/dev/shm/fastrtps_port" + std::to_string(port);
 }
 
 /// The lock file by which a process claims participant `id` of `domain_id` on this host.
@@ -53,24 +53,25 @@ inline int lock_participant_id(int domain_id, int id) {
 }
 
 /// Removes the Fast DDS shared-memory port files that dead processes of `domain_id` left behind
-/// (those of ids no live process holds); `fastdds shm clean` leaves port files without a lock
-/// file of their own. For the start of a run only: while one runs, a killed agent's files
-/// mark its ports as ones its peers may still hold open. Returns the number of files removed.
-inline int remove_stale_port_files(int domain_id) {
+/// (those of ids no live process holds, and the discovery server's port `discovery_port` if its
+/// server died; 0: the default port); `fastdds shm clean` leaves port files without a
+/// lock file of their own. For the start of a run (or of a restarted world) only: while a run
+/// goes on, a killed agent's files mark its ports as ones its peers may still hold open.
+/// Returns the number of files removed.
+inline int remove_stale_port_files(int domain_id, int discovery_port = 0) {
   int removed = 0;
   for (int id = 0; id <= kMaxParticipantId; ++id) {
     const int fd = lock_participant_id(domain_id, id);
     if (fd == -1) continue;  // a live process owns this id
     const int port = metatraffic_port(domain_id, id);
-    for (const int p : {port, port + 1}) {
-      const std::string base = shared_memory_port_file(p);
-      for (const std::string& f : {base, base + "_el", base + "_sl", "/dev/shm/sem.fastrtps_port" +
-                                                                          std::to_string(p) + "_mutex"}) {
-        removed += std::remove(f.c_str()) == 0;
-      }
-    }
+    removed += remove_shared_memory_port(port) + remove_shared_memory_port(port + 1);
     if (fd >= 0) ::close(fd);
   }
+  // A killed discovery server's port still has the dead reader registered: its queue fills and
+  // a new server reusing it is never heard. The killed world's clients may have re-created the
+  // port (to write to it), so it is removed only if its reader is known dead.
+  const int port = discovery_port > 0 ? discovery_port : kDiscoveryPortBase + domain_id;
+  if (port_reader(port) == PortReader::dead) removed += remove_shared_memory_port(port);
   return removed;
 }
 

@@ -1,0 +1,117 @@
+#pragma once
+// Fast DDS's shared-memory ports as files in /dev/shm, and who holds them. Header-only and free
+// of Fast DDS, so `swarm launch` and the tests can use it.
+//
+// A port P is the segment `fastrtps_portP` (its queue), the named mutex `sem.fastrtps_portP_mutex`
+// and, while a process reads it, the lock file `fastrtps_portP_el` that the reader holds with
+// flock(). Fast DDS calls a port whose `_el` file exists unlocked a zombie and re-creates it; it
+// tests that by locking the file, then removes the file, and two processes doing so at once can
+// take a live reader's port for a zombie. That is what a restarted world's discovery server
+// suffered when the previous world's clients were still re-opening its port (see
+// wait_for_live_listener() and the world server's start).
+
+#include <dirent.h>
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <string>
+#include <thread>
+
+namespace swarm::idl {
+
+/// Fast DDS's shared-memory segment file of port `port`.
+inline std::string shared_memory_port_file(int port) {
+  return "/dev/shm/fastrtps_port" + std::to_string(port);
+}
+
+/// Removes the files of shared-memory port `port` (segment, locks, mutex); the number removed.
+inline int remove_shared_memory_port(int port) {
+  int removed = 0;
+  const std::string base = shared_memory_port_file(port);
+  for (const std::string& f : {base, base + "_el", base + "_sl",
+                               "/dev/shm/sem.fastrtps_port" + std::to_string(port) + "_mutex"}) {
+    removed += std::remove(f.c_str()) == 0;
+  }
+  return removed;
+}
+
+/// Who reads port `port`: nobody ever (no lock file), a live process, or one that died.
+enum class PortReader { none, alive, dead };
+
+/// Port `port`'s reader, read off /proc/locks: probing the lock by taking it could make a
+/// reader that starts at that moment fail to take it.
+inline PortReader port_reader(int port) {
+  struct stat st {};
+  if (::stat((shared_memory_port_file(port) + "_el").c_str(), &st) != 0) return PortReader::none;
+  // Lines like "3: FLOCK  ADVISORY  WRITE 2351 00:19:1234 0 EOF" (device in hex, inode).
+  const std::string inode = ":" + std::to_string(st.st_ino) + " ";
+  std::ifstream locks("/proc/locks");
+  std::string line;
+  while (std::getline(locks, line)) {
+    if (line.find(inode) == std::string::npos || line.find("FLOCK") == std::string::npos) continue;
+    std::istringstream words(line);
+    std::string w;
+    while (words >> w) {
+      unsigned maj = 0, min = 0;
+      unsigned long long ino = 0;
+      if (std::sscanf(w.c_str(), "%x:%x:%llu", &maj, &min, &ino) == 3 &&
+          w.find(':') != w.rfind(':')) {
+        if (ino == st.st_ino && maj == major(st.st_dev) && min == minor(st.st_dev)) {
+          return PortReader::alive;
+        }
+        break;
+      }
+    }
+  }
+  return PortReader::dead;
+}
+
+/// Whether a process other than this one maps port `port`'s segment, or a removed copy of it.
+inline bool port_mapped_by_others(int port) {
+  const std::string file = shared_memory_port_file(port);
+  const std::string self = std::to_string(::getpid());
+  DIR* proc = ::opendir("/proc");
+  if (!proc) return false;
+  bool mapped = false;
+  while (const dirent* e = ::readdir(proc)) {
+    const std::string pid = e->d_name;
+    if (pid.find_first_not_of("0123456789") != std::string::npos || pid == self) continue;
+    std::ifstream maps("/proc/" + pid + "/maps");
+    std::string line;
+    while (!mapped && std::getline(maps, line)) {
+      const auto at = line.find(file);
+      // The path ends the line, or is followed by " (deleted)".
+      mapped = at != std::string::npos &&
+               (at + file.size() == line.size() || line[at + file.size()] == ' ');
+    }
+    if (mapped) break;
+  }
+  ::closedir(proc);
+  return mapped;
+}
+
+/// Waits until port `port` has a live reader (a client waits so for its discovery server before
+/// it opens the server's port). Calls `report` every `report_every` while it waits; false if
+/// `stop()` became true first.
+inline bool wait_for_live_listener(int port, const std::function<bool()>& stop,
+                                   const std::function<void()>& report,
+                                   std::chrono::steady_clock::duration report_every) {
+  auto next_report = std::chrono::steady_clock::now() + report_every;
+  while (port_reader(port) != PortReader::alive) {
+    if (stop()) return false;
+    if (std::chrono::steady_clock::now() >= next_report) {
+      report();
+      next_report += report_every;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  return true;
+}
+
+}  // namespace swarm::idl
