@@ -17,6 +17,7 @@
 #include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
+#include "swarm/idl/world_watch.h"
 #include "swarm_typesPubSubTypes.h"
 
 namespace {
@@ -30,20 +31,16 @@ std::atomic<bool> g_stop{false};
 class Bridge : public dds::DataReaderListener {
  public:
   explicit Bridge(const idl::DdsOptions& options)
-      : participant_listener_("comm_bridge"), options_(options) {
-    connect();
-  }
+      : participant_listener_("comm_bridge"), options_(options) {}
 
   void on_data_available(dds::DataReader* reader) override {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!connected_) return;
-    heard_world_ = true;
-    last_heard_ = Clock::now();
+    if (!connected_ || restart_) return;
     dds::SampleInfo info;
     if (reader == config_reader_) {
       swarm_dds::RunConfig c;
       while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
+        if (!info.valid_data || !heard(c.world_session())) continue;
         session_ = c.world_session();
         seed_ = c.seed();
         params_ = idl::comm_params_from_dds(c);
@@ -52,13 +49,15 @@ class Bridge : public dds::DataReaderListener {
     } else if (reader == status_reader_) {
       swarm_dds::RunStatus s;
       while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
-        if (info.valid_data && s.world_session() == session_ && s.phase() == 2) finished_ = true;
+        if (!info.valid_data || !heard(s.world_session())) continue;
+        if (s.world_session() == session_ && s.phase() == 2) finished_ = true;
       }
       changed_.notify_all();
     } else if (reader == state_reader_) {
       swarm_dds::WorldState state;
       while (reader->take_next_sample(&state, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data || !params_ || state.world_session() != session_) continue;
+        if (!info.valid_data || !heard(state.world_session())) continue;
+        if (!params_ || state.world_session() != session_) continue;
         const std::vector<CommRobot> robots = idl::comm_robots_from_dds(state);
         const Deliveries d =
             route_messages(*params_, robots, idl::walls_from_dds(state), seed_, state.tick());
@@ -71,21 +70,25 @@ class Bridge : public dds::DataReaderListener {
 
   // Runs until the world says the run is finished or a signal arrives.
   int run() {
+    if (!connect()) return 130;
     std::unique_lock<std::mutex> lock(mutex_);
     while (!g_stop && !finished_) {
       changed_.wait_for(lock, std::chrono::milliseconds(100));
-      // A world heard before has gone silent: start over with a new participant (a restarted
-      // world's discovery server reopens its shared-memory port, which the old participant
-      // would go on writing to unheard).
-      if (heard_world_ && Clock::now() - last_heard_ > kWorldSilence) {
-        spdlog::warn("comm bridge: nothing from the world for {} s, reconnecting",
-                     std::chrono::duration<double>(kWorldSilence).count());
+      // A restarted world, or silence from one heard before: start over with a new
+      // participant (see idl::WorldWatch for why Fast DDS needs that).
+      if (restart_ || watch_.silent(Clock::now())) {
+        if (restart_) {
+          spdlog::info("comm bridge: new world session {:016x}: resetting with a new participant",
+                       watch_.session().value_or(0));
+        } else {
+          spdlog::warn("comm bridge: nothing from the world, reconnecting");
+        }
         connected_ = false;
         lock.unlock();
-        connect();
+        if (!connect()) return 130;
         lock.lock();
         params_.reset();
-        heard_world_ = false;
+        restart_ = false;
         connected_ = true;
       }
     }
@@ -94,12 +97,25 @@ class Bridge : public dds::DataReaderListener {
   }
 
  private:
-  static constexpr std::chrono::seconds kWorldSilence{3};
+  // Called with mutex_ held for every sample from the world; false: ignore it.
+  bool heard(std::uint64_t world_session) {
+    if (restart_) return false;
+    if (!watch_.heard(world_session, Clock::now())) {
+      restart_ = true;  // the run loop replaces the participant
+      changed_.notify_all();
+      return false;
+    }
+    return true;
+  }
 
-  // (Re)creates the participant and its endpoints; without mutex_ held (destroying a
-  // participant waits for its listener threads, which take mutex_).
-  void connect() {
+  // (Re)creates the participant and its endpoints once the world is up; false if stopped
+  // first. Without mutex_ held (destroying a participant waits for its listener threads, which
+  // take mutex_).
+  bool connect() {
     node_.reset();
+    if (!idl::wait_for_discovery_server(options_, "comm bridge", [] { return g_stop.load(); })) {
+      return false;
+    }
     node_ = std::make_unique<idl::DdsNode>(client(options_), "comm_bridge", &participant_listener_);
     deliveries_writer_ = node_->writer(
         node_->topic<swarm_dds::CommDeliveriesPubSubType>(idl::topics::kDeliveries), node_->stream_writer_qos(4));
@@ -109,6 +125,8 @@ class Bridge : public dds::DataReaderListener {
                                   node_->stream_reader_qos(2), this);
     status_reader_ = node_->reader(node_->topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
                                    idl::state_reader_qos(), this);
+    watch_.connected(Clock::now());
+    return true;
   }
 
   static idl::DdsOptions client(idl::DdsOptions o) {
@@ -125,9 +143,9 @@ class Bridge : public dds::DataReaderListener {
   bool finished_ = false;
   std::uint64_t ticks_ = 0;
   swarm_dds::CommDeliveries sample_;
-  bool connected_ = true;     // false while the participant is being replaced
-  bool heard_world_ = false;  // a world has been heard since the last (re)connect
-  Clock::time_point last_heard_{};
+  bool connected_ = true;  // false while the participant is being replaced
+  bool restart_ = false;   // a new world session was heard: replace the participant
+  idl::WorldWatch watch_{std::chrono::seconds(3)};
   idl::LoggingParticipantListener participant_listener_;
   idl::DdsOptions options_;
   std::unique_ptr<idl::DdsNode> node_;

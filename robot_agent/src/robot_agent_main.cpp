@@ -21,6 +21,7 @@
 #include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
+#include "swarm/idl/world_watch.h"
 #include "swarm_typesPubSubTypes.h"
 
 namespace {
@@ -59,16 +60,21 @@ class Agent {
         reply_listener_([this](const swarm_dds::JoinReply& r) { on_reply(r); }),
         status_listener_([this](const swarm_dds::RunStatus& s) { on_status(s); }),
         frame_listener_([this](const swarm_dds::SensorFrame& f) { on_frame(f); }),
-        dds_options_(dds_options) {
+        dds_options_(dds_options),
+        watch_(seconds(rejoin_s)) {
     std::random_device rd;
     agent_session_ = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^ static_cast<std::uint64_t>(getpid());
-    connect();
   }
 
-  // (Re)creates the participant and its endpoints. Called without mutex_ held: destroying a
-  // participant waits for its listener threads, which take mutex_.
-  void connect() {
+  // (Re)creates the participant and its endpoints once the world is up; false if stopped
+  // first. Called without mutex_ held: destroying a participant waits for its listener
+  // threads, which take mutex_.
+  bool connect() {
     node_.reset();
+    if (!idl::wait_for_discovery_server(dds_options_, "robot " + std::to_string(id_),
+                                        [] { return g_stop.load(); })) {
+      return false;
+    }
     node_ = std::make_unique<idl::DdsNode>(client_options(dds_options_),
                                            "robot_agent_" + std::to_string(id_), &participant_listener_);
     join_writer_ = node_->writer(node_->topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest),
@@ -84,10 +90,13 @@ class Agent {
                  idl::state_reader_qos(), &status_listener_);
     node_->reader(node_->topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
                  idl::state_reader_qos(), &config_listener_);
+    watch_.connected(Clock::now());
+    return true;
   }
 
   // Runs until the world says the run is finished (0), the join is refused (3) or a signal.
   int run() {
+    if (!connect()) return 130;
     std::unique_lock<std::mutex> lock(mutex_);
     while (!g_stop) {
       changed_.wait_for(lock, std::chrono::milliseconds(100));
@@ -115,18 +124,22 @@ class Agent {
           endpoints_matched()) {
         send_join();
       }
-      // Nothing from a world heard before for a while: it died (or this process was stopped).
-      // Start over with a new participant: a restarted world's discovery server reopens its
-      // shared-memory port, which the old participant would go on writing to unheard.
-      if (heard_world_ && Clock::now() - last_heard_ > seconds(rejoin_s_)) {
-        spdlog::warn("robot {}: nothing from the world for {:.1f} s, reconnecting", id_, rejoin_s_);
+      // A restarted world, or silence from one heard before: start over with a new
+      // participant (see idl::WorldWatch for why Fast DDS needs that).
+      if (restart_ || watch_.silent(Clock::now())) {
+        if (restart_) {
+          spdlog::info("robot {}: new world session {:016x}: resetting with a new participant", id_,
+                       watch_.session().value_or(0));
+        } else {
+          spdlog::warn("robot {}: nothing from the world, reconnecting", id_);
+        }
         connected_ = false;
         lock.unlock();
-        connect();
+        if (!connect()) return 130;
         lock.lock();
         config_.reset();
         controller_.reset();
-        joined_ = running_ = heard_world_ = false;
+        joined_ = running_ = restart_ = false;
         connected_ = true;
         last_join_ = Clock::time_point{};
         continue;
@@ -176,19 +189,21 @@ class Agent {
     last_join_ = Clock::now();
   }
 
-  // Called with mutex_ held by every sample from the world.
-  bool heard_from_world() {
-    if (!connected_) return false;
-    heard_world_ = true;
-    last_heard_ = Clock::now();
+  // Called with mutex_ held by every sample from the world; false: ignore it.
+  bool heard_from_world(std::uint64_t world_session) {
+    if (!connected_ || restart_) return false;
+    if (!watch_.heard(world_session, Clock::now())) {
+      restart_ = true;  // the run loop replaces the participant
+      changed_.notify_all();
+      return false;
+    }
     return true;
   }
 
   void on_config(const swarm_dds::RunConfig& c) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!heard_from_world()) return;
-    if (config_ && config_->world_session() == c.world_session()) return;
-    if (config_) spdlog::info("robot {}: new world session {:016x}: resetting", id_, c.world_session());
+    if (!heard_from_world(c.world_session())) return;
+    if (config_) return;  // a new session starts over with a new participant
     config_ = c;
     joined_ = running_ = finished_ = false;
     controller_.reset();
@@ -204,7 +219,7 @@ class Agent {
 
   void on_reply(const swarm_dds::JoinReply& r) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!heard_from_world()) return;
+    if (!heard_from_world(r.world_session())) return;
     if (r.robot_id() != id_ || r.agent_session() != agent_session_ || !config_ ||
         r.world_session() != config_->world_session() || joined_) {
       return;
@@ -232,7 +247,7 @@ class Agent {
 
   void on_status(const swarm_dds::RunStatus& s) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!heard_from_world()) return;
+    if (!heard_from_world(s.world_session())) return;
     if (!config_ || s.world_session() != config_->world_session()) return;
     const bool running = s.phase() == 1;
     if (running && !running_) last_frame_ = Clock::now();  // the watchdog starts with the run
@@ -243,7 +258,7 @@ class Agent {
 
   void on_frame(const swarm_dds::SensorFrame& sample) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!heard_from_world()) return;
+    if (!heard_from_world(sample.world_session())) return;
     if (!joined_ || !controller_ || !config_ || sample.world_session() != config_->world_session() ||
         sample.robot_id() != id_) {
       return;
@@ -281,9 +296,8 @@ class Agent {
   std::optional<swarm_dds::RunConfig> config_;
   std::unique_ptr<Controller> controller_;
   bool joined_ = false, running_ = false, finished_ = false, refused_ = false;
-  bool connected_ = true;     // false while the participant is being replaced
-  bool heard_world_ = false;  // a world has been heard since the last (re)connect
-  Clock::time_point last_heard_{};
+  bool connected_ = true;   // false while the participant is being replaced
+  bool restart_ = false;    // a new world session was heard: replace the participant
   std::string refusal_;
   std::uint64_t steps_ = 0;
   Clock::time_point last_frame_{}, last_join_{};
@@ -297,6 +311,7 @@ class Agent {
   CallbackListener<swarm_dds::RunStatus> status_listener_;
   CallbackListener<swarm_dds::SensorFrame> frame_listener_;
   idl::DdsOptions dds_options_;
+  idl::WorldWatch watch_;
   std::unique_ptr<idl::DdsNode> node_;
   dds::DataWriter* join_writer_ = nullptr;
   dds::DataWriter* command_writer_ = nullptr;

@@ -10,6 +10,7 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -19,6 +20,7 @@
 #include <thread>
 
 #include "swarm/idl/participant_ids.h"
+#include "swarm/idl/world_watch.h"
 
 extern char** environ;
 namespace fs = std::filesystem;
@@ -55,7 +57,11 @@ class Processes {
     if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) {
       // nothing to clean, or the tool is missing: either way nothing of ours is left running
     }
-    fs::remove_all(dir_);
+    if (std::getenv("SWARM_KEEP_TEST_DIRS")) {
+      std::printf("kept %s\n", dir_.c_str());
+    } else {
+      fs::remove_all(dir_);
+    }
   }
   const fs::path& dir() const { return dir_; }
   std::string domain() const { return std::to_string(domain_); }
@@ -180,6 +186,42 @@ int processes_on_domain(const std::string& domain) {
 }
 
 }  // namespace
+
+TEST_CASE("a client starts over on a new world session and when a world heard before is silent",
+          "[distributed][world_watch]") {
+  using namespace std::chrono_literals;
+  swarm::idl::WorldWatch w(3s);
+  const swarm::idl::WorldWatch::Clock::time_point t0{};
+  w.connected(t0);
+  // Never heard a world: wait for one as long as it takes.
+  CHECK_FALSE(w.silent(t0 + 1h));
+  CHECK(w.heard(7, t0 + 1s));
+  CHECK(w.heard(7, t0 + 3s));
+  CHECK_FALSE(w.silent(t0 + 6s));
+  CHECK(w.silent(t0 + 6s + 1ms));
+  // A replacement participant that hears nothing is replaced after 3, 6, 12, 24, 24 s.
+  auto t = t0 + 7s;
+  for (const auto wait : {3s, 6s, 12s, 24s, 24s}) {
+    w.connected(t);
+    CHECK_FALSE(w.silent(t + wait));
+    CHECK(w.silent(t + wait + 1ms));
+    t += wait + 1ms;
+  }
+  // Hearing the world again resets the wait.
+  w.connected(t);
+  CHECK(w.heard(7, t + 1s));
+  w.connected(t + 10s);
+  CHECK(w.silent(t + 13s + 1ms));
+  // A new participant takes the session it hears first.
+  CHECK(w.heard(8, t + 11s));
+  // Another session on a participant that heard one: start over once; the new session is then
+  // the client's own.
+  CHECK_FALSE(w.heard(9, t + 12s));
+  REQUIRE(w.session() == 9u);
+  w.connected(t + 12s);
+  CHECK(w.heard(9, t + 13s));
+  CHECK_FALSE(w.silent(t + 16s));
+}
 
 TEST_CASE("in-process and distributed runs of a 5-robot, 300-tick scenario give the same trajectory",
           "[distributed][parity]") {
