@@ -40,30 +40,35 @@ class Bridge : public dds::DataReaderListener {
     if (reader == config_reader_) {
       swarm_dds::RunConfig c;
       while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data || !heard(c.world_session())) continue;
+        if (!info.valid_data || !heard(c.world_session(), false)) continue;
         session_ = c.world_session();
         seed_ = c.seed();
         params_ = idl::comm_params_from_dds(c);
         spdlog::info("comm bridge: world session {:016x}", session_);
+        // States that came before the configuration (the world starts once the bridge's
+        // endpoints are matched, which can be before the configuration is in).
+        for (const auto& state : early_states_) {
+          if (state.world_session() == session_) route(state);
+        }
+        early_states_.clear();
       }
     } else if (reader == status_reader_) {
       swarm_dds::RunStatus s;
       while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data || !heard(s.world_session())) continue;
+        if (!info.valid_data || !heard(s.world_session(), true)) continue;
         if (s.world_session() == session_ && s.phase() == 2) finished_ = true;
       }
       changed_.notify_all();
     } else if (reader == state_reader_) {
       swarm_dds::WorldState state;
       while (reader->take_next_sample(&state, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data || !heard(state.world_session())) continue;
-        if (!params_ || state.world_session() != session_) continue;
-        const std::vector<CommRobot> robots = idl::comm_robots_from_dds(state);
-        const Deliveries d =
-            route_messages(*params_, robots, idl::walls_from_dds(state), seed_, state.tick());
-        idl::to_dds(d, session_, state.tick(), sample_);
-        deliveries_writer_->write(&sample_);
-        ++ticks_;
+        if (!info.valid_data || !heard(state.world_session(), true)) continue;
+        if (!params_) {
+          if (early_states_.size() == kMaxEarlyStates) early_states_.pop_front();
+          early_states_.push_back(std::move(state));
+        } else if (state.world_session() == session_) {
+          route(state);
+        }
       }
     }
   }
@@ -88,6 +93,7 @@ class Bridge : public dds::DataReaderListener {
         if (!connect()) return 130;
         lock.lock();
         params_.reset();
+        early_states_.clear();
         restart_ = false;
         connected_ = true;
       }
@@ -97,10 +103,20 @@ class Bridge : public dds::DataReaderListener {
   }
 
  private:
-  // Called with mutex_ held for every sample from the world; false: ignore it.
-  bool heard(std::uint64_t world_session) {
+  // Routes one tick's messages and publishes its deliveries; with mutex_ held and params_ set.
+  void route(const swarm_dds::WorldState& state) {
+    const std::vector<CommRobot> robots = idl::comm_robots_from_dds(state);
+    const Deliveries d = route_messages(*params_, robots, idl::walls_from_dds(state), seed_, state.tick());
+    idl::to_dds(d, session_, state.tick(), sample_);
+    deliveries_writer_->write(&sample_);
+    ++ticks_;
+  }
+
+  // Called with mutex_ held for every sample from the world (`stream`: of a stream the world
+  // keeps sending, see idl::WorldWatch); false: ignore it.
+  bool heard(std::uint64_t world_session, bool stream) {
     if (restart_) return false;
-    if (!watch_.heard(world_session, Clock::now())) {
+    if (!watch_.heard(world_session, Clock::now(), stream)) {
       restart_ = true;  // the run loop replaces the participant
       changed_.notify_all();
       return false;
@@ -125,7 +141,7 @@ class Bridge : public dds::DataReaderListener {
                                   node_->stream_reader_qos(2), this);
     status_reader_ = node_->reader(node_->topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
                                    idl::state_reader_qos(), this);
-    watch_.connected(Clock::now());
+    watch_.connected();
     return true;
   }
 
@@ -140,6 +156,8 @@ class Bridge : public dds::DataReaderListener {
   std::uint64_t session_ = 0;
   std::uint64_t seed_ = 0;
   std::optional<CommParams> params_;
+  static constexpr std::size_t kMaxEarlyStates = 4;  // lockstep: the world waits after one
+  std::deque<swarm_dds::WorldState> early_states_;    // received before the configuration
   bool finished_ = false;
   std::uint64_t ticks_ = 0;
   swarm_dds::CommDeliveries sample_;

@@ -90,7 +90,7 @@ class Agent {
                  idl::state_reader_qos(), &status_listener_);
     node_->reader(node_->topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
                  idl::state_reader_qos(), &config_listener_);
-    watch_.connected(Clock::now());
+    watch_.connected();
     return true;
   }
 
@@ -189,10 +189,11 @@ class Agent {
     last_join_ = Clock::now();
   }
 
-  // Called with mutex_ held by every sample from the world; false: ignore it.
-  bool heard_from_world(std::uint64_t world_session) {
+  // Called with mutex_ held by every sample from the world (`stream`: of a stream the world
+  // keeps sending, see idl::WorldWatch); false: ignore it.
+  bool heard_from_world(std::uint64_t world_session, bool stream) {
     if (!connected_ || restart_) return false;
-    if (!watch_.heard(world_session, Clock::now())) {
+    if (!watch_.heard(world_session, Clock::now(), stream)) {
       restart_ = true;  // the run loop replaces the participant
       changed_.notify_all();
       return false;
@@ -202,7 +203,7 @@ class Agent {
 
   void on_config(const swarm_dds::RunConfig& c) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!heard_from_world(c.world_session())) return;
+    if (!heard_from_world(c.world_session(), false)) return;
     if (config_) return;  // a new session starts over with a new participant
     config_ = c;
     joined_ = running_ = finished_ = false;
@@ -219,7 +220,7 @@ class Agent {
 
   void on_reply(const swarm_dds::JoinReply& r) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!heard_from_world(r.world_session())) return;
+    if (!heard_from_world(r.world_session(), false)) return;
     if (r.robot_id() != id_ || r.agent_session() != agent_session_ || !config_ ||
         r.world_session() != config_->world_session() || joined_) {
       return;
@@ -247,7 +248,7 @@ class Agent {
 
   void on_status(const swarm_dds::RunStatus& s) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!heard_from_world(s.world_session())) return;
+    if (!heard_from_world(s.world_session(), true)) return;
     if (!config_ || s.world_session() != config_->world_session()) return;
     const bool running = s.phase() == 1;
     if (running && !running_) last_frame_ = Clock::now();  // the watchdog starts with the run
@@ -258,7 +259,7 @@ class Agent {
 
   void on_frame(const swarm_dds::SensorFrame& sample) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!heard_from_world(sample.world_session())) return;
+    if (!heard_from_world(sample.world_session(), true)) return;
     if (!joined_ || !controller_ || !config_ || sample.world_session() != config_->world_session() ||
         sample.robot_id() != id_) {
       return;

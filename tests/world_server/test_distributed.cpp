@@ -187,40 +187,35 @@ int processes_on_domain(const std::string& domain) {
 
 }  // namespace
 
-TEST_CASE("a client starts over on a new world session and when a world heard before is silent",
+TEST_CASE("a client starts over on a new world session and when a world stream falls silent",
           "[distributed][world_watch]") {
   using namespace std::chrono_literals;
   swarm::idl::WorldWatch w(3s);
   const swarm::idl::WorldWatch::Clock::time_point t0{};
-  w.connected(t0);
+  w.connected();
   // Never heard a world: wait for one as long as it takes.
   CHECK_FALSE(w.silent(t0 + 1h));
-  CHECK(w.heard(7, t0 + 1s));
-  CHECK(w.heard(7, t0 + 3s));
+  // A sample sent once (the run configuration) starts no silence clock.
+  CHECK(w.heard(7, t0 + 1s, false));
+  CHECK_FALSE(w.silent(t0 + 1h));
+  // A stream does.
+  CHECK(w.heard(7, t0 + 2s, true));
+  CHECK(w.heard(7, t0 + 3s, true));
   CHECK_FALSE(w.silent(t0 + 6s));
   CHECK(w.silent(t0 + 6s + 1ms));
-  // A replacement participant that hears nothing is replaced after 3, 6, 12, 24, 24 s.
-  auto t = t0 + 7s;
-  for (const auto wait : {3s, 6s, 12s, 24s, 24s}) {
-    w.connected(t);
-    CHECK_FALSE(w.silent(t + wait));
-    CHECK(w.silent(t + wait + 1ms));
-    t += wait + 1ms;
-  }
-  // Hearing the world again resets the wait.
-  w.connected(t);
-  CHECK(w.heard(7, t + 1s));
-  w.connected(t + 10s);
-  CHECK(w.silent(t + 13s + 1ms));
-  // A new participant takes the session it hears first.
-  CHECK(w.heard(8, t + 11s));
-  // Another session on a participant that heard one: start over once; the new session is then
-  // the client's own.
-  CHECK_FALSE(w.heard(9, t + 12s));
+  // A replacement participant waits as long as it takes, and takes the session it hears first.
+  w.connected();
+  CHECK_FALSE(w.silent(t0 + 1h));
+  CHECK(w.heard(8, t0 + 1h, false));
+  REQUIRE(w.session() == 8u);
+  // Another session on a participant that heard one: start over; the new session is then the
+  // client's own.
+  CHECK_FALSE(w.heard(9, t0 + 1h + 1s, true));
   REQUIRE(w.session() == 9u);
-  w.connected(t + 12s);
-  CHECK(w.heard(9, t + 13s));
-  CHECK_FALSE(w.silent(t + 16s));
+  w.connected();
+  CHECK(w.heard(9, t0 + 1h + 2s, true));
+  CHECK_FALSE(w.silent(t0 + 1h + 5s));
+  CHECK(w.silent(t0 + 1h + 5s + 1ms));
 }
 
 TEST_CASE("in-process and distributed runs of a 5-robot, 300-tick scenario give the same trajectory",

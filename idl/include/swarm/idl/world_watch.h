@@ -2,7 +2,6 @@
 // When a client of the world (an agent, the comm bridge) must start over with a new DDS
 // participant. Header-only and free of DDS, so the rule is unit-tested on its own.
 
-#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <optional>
@@ -14,45 +13,42 @@ namespace swarm::idl {
 /// shared-memory port, and a participant that still holds the old one writes to it unheard; a
 /// participant that outlived the old world may hear the new one without being heard. So a
 /// client replaces its participant when
-/// - it hears a world session other than the one its participant heard (the world was
-///   restarted before the client noticed any silence);
-/// - a world heard before falls silent for `silence` (it died, or this process was stopped);
-/// - a replacement participant hears nothing for `silence`, then 2, 4 and at most 8 times that
-///   (the new world may not be up yet, or its port was opened before it was re-created).
-/// A client that has never heard a world waits for one as long as it takes.
+/// - its participant, having heard one world session, hears another (the world was restarted
+///   before the client noticed any silence);
+/// - a stream the world keeps sending (run status twice a second, frames, world states) falls
+///   silent for `silence`: the world died, or this process was stopped.
+/// Samples sent once (the run configuration, join replies) start no silence clock: while a
+/// hundred agents join, an agent can have its configuration seconds before its status stream
+/// is matched. A new participant waits for a world as long as it takes (clients create it only
+/// once a discovery server is up, see wait_for_discovery_server()).
 class WorldWatch {
  public:
   using Clock = std::chrono::steady_clock;
 
   explicit WorldWatch(Clock::duration silence) : silence_(silence) {}
 
-  /// A (new) participant was made at `now`.
-  void connected(Clock::time_point now) {
-    failed_connects_ = heard_since_connect_ || !session_ ? 0 : failed_connects_ + 1;
-    heard_since_connect_ = false;
-    connected_at_ = now;
-  }
+  /// A (new) participant was made: nothing is heard on it yet.
+  void connected() { heard_since_connect_ = stream_heard_ = false; }
 
-  /// A sample of world session `session` arrived at `now`. False if this participant heard
-  /// another session before: the client must start over (and the new session is then its own).
-  /// A new participant takes whatever session it hears first.
-  bool heard(std::uint64_t session, Clock::time_point now) {
+  /// A sample of world session `session` arrived at `now`; `stream`: of a stream the world
+  /// keeps sending. False if this participant heard another session before: the client must
+  /// start over (and the new session is then its own).
+  bool heard(std::uint64_t session, Clock::time_point now, bool stream) {
     if (heard_since_connect_ && *session_ != session) {
       session_ = session;
       return false;
     }
     session_ = session;
     heard_since_connect_ = true;
-    last_heard_ = now;
+    if (stream) {
+      stream_heard_ = true;
+      last_heard_ = now;
+    }
     return true;
   }
 
-  /// The client should start over now: the world it heard before is silent.
-  bool silent(Clock::time_point now) const {
-    if (!session_) return false;
-    if (heard_since_connect_) return now - last_heard_ > silence_;
-    return now - connected_at_ > silence_ * (1 << std::min(failed_connects_, 3));
-  }
+  /// The client should start over now: a world stream it heard on this participant is silent.
+  bool silent(Clock::time_point now) const { return stream_heard_ && now - last_heard_ > silence_; }
 
   /// The last world session heard, if any.
   std::optional<std::uint64_t> session() const { return session_; }
@@ -61,8 +57,7 @@ class WorldWatch {
   Clock::duration silence_;
   std::optional<std::uint64_t> session_;
   bool heard_since_connect_ = false;
-  int failed_connects_ = 0;  // replacements in a row that heard nothing
-  Clock::time_point connected_at_{};
+  bool stream_heard_ = false;
   Clock::time_point last_heard_{};
 };
 
