@@ -4,6 +4,8 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
+#include <sys/mman.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -20,6 +22,7 @@
 #include <thread>
 
 #include "swarm/idl/participant_ids.h"
+#include "swarm/idl/shared_memory_ports.h"
 #include "swarm/idl/world_watch.h"
 
 extern char** environ;
@@ -216,6 +219,51 @@ TEST_CASE("a client starts over on a new world session and when a world stream f
   CHECK(w.heard(9, t0 + 1h + 2s, true));
   CHECK_FALSE(w.silent(t0 + 1h + 5s));
   CHECK(w.silent(t0 + 1h + 5s + 1ms));
+}
+
+TEST_CASE("a shared-memory port's reader is alive while it holds its lock, and mappings are seen",
+          "[distributed][shm_ports]") {
+  namespace idl = swarm::idl;
+  const int port = 99;  // below every port Fast DDS uses
+  idl::remove_shared_memory_port(port);
+  CHECK(idl::port_reader(port) == idl::PortReader::none);
+  const std::string lock_file = idl::shared_memory_port_file(port) + "_el";
+  const int fd = open(lock_file.c_str(), O_RDWR | O_CREAT, 0666);
+  REQUIRE(fd >= 0);
+  CHECK(idl::port_reader(port) == idl::PortReader::dead);  // a reader left it behind
+  REQUIRE(flock(fd, LOCK_EX) == 0);
+  CHECK(idl::port_reader(port) == idl::PortReader::alive);
+  close(fd);
+  CHECK(idl::port_reader(port) == idl::PortReader::dead);
+
+  // Another process maps the segment (as Fast DDS does), then goes away.
+  const std::string segment = idl::shared_memory_port_file(port);
+  std::ofstream(segment) << std::string(4096, '\0');
+  CHECK_FALSE(idl::port_mapped_by_others(port));
+  int ready[2];
+  REQUIRE(pipe(ready) == 0);
+  const pid_t child = fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    const int sfd = open(segment.c_str(), O_RDWR);
+    void* m = mmap(nullptr, 4096, PROT_READ | PROT_WRITE, MAP_SHARED, sfd, 0);
+    const char ok = m == MAP_FAILED ? 'n' : 'y';
+    if (write(ready[1], &ok, 1) != 1) _exit(1);
+    pause();
+    _exit(0);
+  }
+  char ok = 0;
+  REQUIRE(read(ready[0], &ok, 1) == 1);
+  REQUIRE(ok == 'y');
+  CHECK(idl::port_mapped_by_others(port));
+  std::remove(segment.c_str());  // a removed segment still counts while it is mapped
+  CHECK(idl::port_mapped_by_others(port));
+  kill(child, SIGKILL);
+  waitpid(child, nullptr, 0);
+  CHECK_FALSE(idl::port_mapped_by_others(port));
+  close(ready[0]);
+  close(ready[1]);
+  CHECK(idl::remove_shared_memory_port(port) == 1);  // the lock file
 }
 
 TEST_CASE("in-process and distributed runs of a 5-robot, 300-tick scenario give the same trajectory",

@@ -4,11 +4,13 @@
 //
 // A port P is the segment `fastrtps_portP` (its queue), the named mutex `sem.fastrtps_portP_mutex`
 // and, while a process reads it, the lock file `fastrtps_portP_el` that the reader holds with
-// flock(). Fast DDS calls a port whose `_el` file exists unlocked a zombie and re-creates it; it
-// tests that by locking the file, then removes the file, and two processes doing so at once can
-// take a live reader's port for a zombie. That is what a restarted world's discovery server
-// suffered when the previous world's clients were still re-opening its port (see
-// wait_for_live_listener() and the world server's start).
+// flock(). A process opening a port first tests it for a zombie (lock file there but unlocked:
+// its reader died) and then re-creates it; the test takes the lock file, and removes it after.
+// Fast DDS serialises opens of one port with the named mutex, but breaks and re-creates that
+// mutex when locking it times out, and opens then race. With SWARM_DEBUG a restarted world
+// showed it: a client of the killed world logged "Port 17438 Zombie. Reset the port" after the
+// new discovery server had opened that port, which then heard nobody. Hence
+// wait_for_live_listener() for clients and the world server's wait at start.
 
 #include <dirent.h>
 #include <sys/stat.h>
