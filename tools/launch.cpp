@@ -101,6 +101,11 @@ std::optional<int> LaunchCommand::run() {
                    : out_;
   int domain = domain_;
   if (domain < 0) domain = std::getenv("SWARM_DOMAIN") ? std::atoi(std::getenv("SWARM_DOMAIN")) : 0;
+  if (domain < 0 || domain > idl::kMaxDomainId) {
+    std::fprintf(stderr, "launch: DDS domain %d is out of range 0..%d (each domain takes 1000 ports "
+                 "from 7400)\n", domain, idl::kMaxDomainId);
+    return 2;
+  }
   make_run_dir(out + "/logs");
   fs::remove(fs::path(out) / "status.json");
 

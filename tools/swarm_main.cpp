@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "swarm/idl/participant_ids.h"
 #include "swarm/world/scenario.h"
 #include "swarm/world/simulation.h"
 #include "experiment.h"
@@ -287,7 +288,8 @@ int main(int argc, char** argv) {
   bench->add_option("--launch", bench_launch,
                     "Instead: distributed runs (swarm launch) of these agent counts, e.g. 10,50,100");
   bench->add_option("--domain", bench_domain, "DDS domain of the distributed runs")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0, swarm::idl::kMaxDomainId));
 
   swarm::ExperimentCommands experiment_commands;
   experiment_commands.add_to(app);

@@ -36,6 +36,16 @@ TEST_CASE("swarm check exits 2 and names the key of an unknown key, wrong type, 
   CHECK_THAT(r.output, Catch::Contains("missing.yaml: cannot open"));
 }
 
+TEST_CASE("swarm launch refuses a DDS domain whose ports do not fit, before starting anything",
+          "[cli][errors]") {
+  TempDir dir;
+  const auto sc = dir.write("s.yaml", "robots: {count: 1}\n");
+  const Result r = swarm("launch " + sc + " --domain 59 --out " + (dir.path / "out").string());
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Catch::Contains("DDS domain 59 is out of range 0..57"));
+  CHECK_FALSE(fs::exists(dir.path / "out"));
+}
+
 TEST_CASE("swarm run on a bad scenario writes nothing", "[cli][errors]") {
   TempDir dir;
   const auto bad = dir.write("bad.yaml", "robots: {count: -3}\n");

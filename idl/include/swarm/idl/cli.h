@@ -13,7 +13,9 @@ namespace swarm::idl {
 /// "--listen" for the world itself), --discovery-port and --lease to `app`.
 inline void add_dds_options(CLI::App& app, DdsOptions& dds, const std::string& address_flag,
                             const std::string& address_help) {
-  app.add_option("--domain", dds.domain_id, "DDS domain id")->capture_default_str();
+  app.add_option("--domain", dds.domain_id, "DDS domain id")
+      ->capture_default_str()
+      ->check(CLI::Range(0, kMaxDomainId));
   app.add_option(address_flag, dds.discovery_host, address_help)->capture_default_str();
   app.add_option("--discovery-port", dds.discovery_port,
                  "World server discovery port (default 17400 + domain)");

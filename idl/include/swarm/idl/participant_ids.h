@@ -29,6 +29,10 @@ inline constexpr int kDiscoveryPortBase = 17400;
 inline constexpr int kPortBase = 7400;
 inline constexpr int kDomainPortGain = 1000;
 
+/// The highest DDS domain id whose ports (up to the user-data port of kMaxParticipantId) stay
+/// below 65536.
+inline constexpr int kMaxDomainId = 57;
+
 /// Metatraffic unicast port of participant `id` (its user-data port is one more).
 inline int metatraffic_port(int domain_id, int id) {
   return kPortBase + kDomainPortGain * domain_id + 10 + 2 * id;
