@@ -124,6 +124,29 @@ rtps::Locator_t shared_memory_locator(const rtps::GuidPrefix_t& prefix) {
   return locator;
 }
 
+// Holds, while it lives, the host-wide lock by which clients of `domain_id` take turns to
+// connect (-1: holds nothing). A lock file: the kernel releases it if the process dies.
+class ConnectTurn {
+ public:
+  explicit ConnectTurn(int domain_id) {
+    if (domain_id < 0) return;
+    const std::string path = "/dev/shm/swarmsim_domain" + std::to_string(domain_id) + "_connect.lock";
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+    if (fd_ >= 0 && ::flock(fd_, LOCK_EX) != 0) {
+      ::close(fd_);
+      fd_ = -1;  // no turns then; Fast DDS still works, only less reliably at hundreds
+    }
+  }
+  ~ConnectTurn() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  ConnectTurn(const ConnectTurn&) = delete;
+  ConnectTurn& operator=(const ConnectTurn&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 }  // namespace
 
 dds::DataWriterQos state_writer_qos() {
@@ -288,6 +311,15 @@ dds::DomainParticipant* DdsNode::create_participant(const DdsOptions& options,
     }
     p->set_qos(qos);
   }
+  // Clients of a domain on this host enable (and so first open the discovery server's port)
+  // one at a time; the world's own participant does not wait behind them. Fast DDS serialises
+  // opens of one port with a named mutex that it removes and re-creates when locking it times
+  // out; 320 agents opening the server's port at once broke it, the opens raced, and the
+  // server's port was replaced under it (its mappings showed "(deleted)"): it then heard no
+  // one. With turns the port stays the server's, and 100 agents join as fast as before.
+  const bool takes_turns = shared_memory_ && !options.discovery_server &&
+                           qos.wire_protocol().participant_id != kWorldParticipantId;
+  const ConnectTurn turn(takes_turns ? options.domain_id : -1);
   if (p->enable() != ReturnCode_t::RETCODE_OK) {  // e.g. the id's ports are taken
     factory->delete_participant(p);
     return nullptr;
