@@ -35,7 +35,7 @@ class Bridge : public dds::DataReaderListener {
 
   void on_data_available(dds::DataReader* reader) override {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!connected_ || restart_) return;
+    if (!connected_) return;
     dds::SampleInfo info;
     if (reader == config_reader_) {
       swarm_dds::RunConfig c;
@@ -81,20 +81,16 @@ class Bridge : public dds::DataReaderListener {
       changed_.wait_for(lock, std::chrono::milliseconds(100));
       // A restarted world, or silence from one heard before: start over with a new
       // participant (see idl::WorldWatch for why Fast DDS needs that).
-      if (restart_ || watch_.silent(Clock::now())) {
-        if (restart_) {
-          spdlog::info("comm bridge: new world session {:016x}: resetting with a new participant",
-                       watch_.session().value_or(0));
-        } else {
-          spdlog::warn("comm bridge: nothing from the world, reconnecting");
-        }
+      if (const auto why = watch_.restart_due(Clock::now())) {
+        spdlog::log(watch_.new_session() ? spdlog::level::info : spdlog::level::warn,
+                    "comm bridge: {}: starting over with a new participant", *why);
         connected_ = false;
         lock.unlock();
         if (!connect()) return 130;
         lock.lock();
         params_.reset();
         early_states_.clear();
-        restart_ = false;
+        watch_.connected();
         connected_ = true;
       }
     }
@@ -115,10 +111,8 @@ class Bridge : public dds::DataReaderListener {
   // Called with mutex_ held for every sample from the world (`stream`: of a stream the world
   // keeps sending, see idl::WorldWatch); false: ignore it.
   bool heard(std::uint64_t world_session, bool stream) {
-    if (restart_) return false;
     if (!watch_.heard(world_session, Clock::now(), stream)) {
-      restart_ = true;  // the run loop replaces the participant
-      changed_.notify_all();
+      changed_.notify_all();  // the run loop replaces the participant if that is due
       return false;
     }
     return true;
@@ -141,7 +135,6 @@ class Bridge : public dds::DataReaderListener {
                                   node_->stream_reader_qos(2), this);
     status_reader_ = node_->reader(node_->topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
                                    idl::state_reader_qos(), this);
-    watch_.connected();
     return true;
   }
 
@@ -162,7 +155,6 @@ class Bridge : public dds::DataReaderListener {
   std::uint64_t ticks_ = 0;
   swarm_dds::CommDeliveries sample_;
   bool connected_ = true;  // false while the participant is being replaced
-  bool restart_ = false;   // a new world session was heard: replace the participant
   idl::WorldWatch watch_{std::chrono::seconds(3)};
   idl::LoggingParticipantListener participant_listener_;
   idl::DdsOptions options_;

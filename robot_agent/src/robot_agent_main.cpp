@@ -90,7 +90,6 @@ class Agent {
                  idl::state_reader_qos(), &status_listener_);
     node_->reader(node_->topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
                  idl::state_reader_qos(), &config_listener_);
-    watch_.connected();
     return true;
   }
 
@@ -126,20 +125,17 @@ class Agent {
       }
       // A restarted world, or silence from one heard before: start over with a new
       // participant (see idl::WorldWatch for why Fast DDS needs that).
-      if (restart_ || watch_.silent(Clock::now())) {
-        if (restart_) {
-          spdlog::info("robot {}: new world session {:016x}: resetting with a new participant", id_,
-                       watch_.session().value_or(0));
-        } else {
-          spdlog::warn("robot {}: nothing from the world, reconnecting", id_);
-        }
+      if (const auto why = watch_.restart_due(Clock::now())) {
+        spdlog::log(watch_.new_session() ? spdlog::level::info : spdlog::level::warn,
+                    "robot {}: {}: starting over with a new participant", id_, *why);
         connected_ = false;
         lock.unlock();
         if (!connect()) return 130;
         lock.lock();
         config_.reset();
         controller_.reset();
-        joined_ = running_ = restart_ = false;
+        joined_ = running_ = false;
+        watch_.connected();
         connected_ = true;
         last_join_ = Clock::time_point{};
         continue;
@@ -192,10 +188,9 @@ class Agent {
   // Called with mutex_ held by every sample from the world (`stream`: of a stream the world
   // keeps sending, see idl::WorldWatch); false: ignore it.
   bool heard_from_world(std::uint64_t world_session, bool stream) {
-    if (!connected_ || restart_) return false;
+    if (!connected_) return false;
     if (!watch_.heard(world_session, Clock::now(), stream)) {
-      restart_ = true;  // the run loop replaces the participant
-      changed_.notify_all();
+      changed_.notify_all();  // the run loop replaces the participant if that is due
       return false;
     }
     return true;
@@ -297,8 +292,7 @@ class Agent {
   std::optional<swarm_dds::RunConfig> config_;
   std::unique_ptr<Controller> controller_;
   bool joined_ = false, running_ = false, finished_ = false, refused_ = false;
-  bool connected_ = true;   // false while the participant is being replaced
-  bool restart_ = false;    // a new world session was heard: replace the participant
+  bool connected_ = true;  // false while the participant is being replaced
   std::string refusal_;
   std::uint64_t steps_ = 0;
   Clock::time_point last_frame_{}, last_join_{};

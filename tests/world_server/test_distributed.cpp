@@ -205,7 +205,9 @@ TEST_CASE("a client starts over on a new world session and when a world stream f
   CHECK(w.heard(7, t0 + 2s, true));
   CHECK(w.heard(7, t0 + 3s, true));
   CHECK_FALSE(w.silent(t0 + 6s));
+  CHECK_FALSE(w.restart_due(t0 + 6s));
   CHECK(w.silent(t0 + 6s + 1ms));
+  CHECK(w.restart_due(t0 + 6s + 1ms) == std::string("nothing from the world"));
   // A replacement participant waits as long as it takes, and takes the session it hears first.
   w.connected();
   CHECK_FALSE(w.silent(t0 + 1h));
@@ -215,7 +217,10 @@ TEST_CASE("a client starts over on a new world session and when a world stream f
   // client's own.
   CHECK_FALSE(w.heard(9, t0 + 1h + 1s, true));
   REQUIRE(w.session() == 9u);
+  CHECK(w.restart_due(t0 + 1h + 1s) == std::string("new world session 0000000000000009"));
+  CHECK_FALSE(w.heard(9, t0 + 1h + 1s, true));  // ignored until the participant is replaced
   w.connected();
+  CHECK_FALSE(w.restart_due(t0 + 1h + 1s));
   CHECK(w.heard(9, t0 + 1h + 2s, true));
   CHECK_FALSE(w.silent(t0 + 1h + 5s));
   CHECK(w.silent(t0 + 1h + 5s + 1ms));

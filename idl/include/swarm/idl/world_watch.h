@@ -4,7 +4,9 @@
 
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <optional>
+#include <string>
 
 namespace swarm::idl {
 
@@ -28,14 +30,16 @@ class WorldWatch {
   explicit WorldWatch(Clock::duration silence) : silence_(silence) {}
 
   /// A (new) participant was made: nothing is heard on it yet.
-  void connected() { heard_since_connect_ = stream_heard_ = false; }
+  void connected() { heard_since_connect_ = stream_heard_ = new_session_ = false; }
 
   /// A sample of world session `session` arrived at `now`; `stream`: of a stream the world
-  /// keeps sending. False if this participant heard another session before: the client must
-  /// start over (and the new session is then its own).
+  /// keeps sending. False: ignore the sample, because this participant heard another session
+  /// before (the new one is then the client's own) and must be replaced (restart_due()).
   bool heard(std::uint64_t session, Clock::time_point now, bool stream) {
+    if (new_session_) return false;
     if (heard_since_connect_ && *session_ != session) {
       session_ = session;
+      new_session_ = true;
       return false;
     }
     session_ = session;
@@ -50,6 +54,20 @@ class WorldWatch {
   /// The client should start over now: a world stream it heard on this participant is silent.
   bool silent(Clock::time_point now) const { return stream_heard_ && now - last_heard_ > silence_; }
 
+  /// This participant heard a new world session and must be replaced.
+  bool new_session() const { return new_session_; }
+
+  /// The client must replace its participant now (a new session or silence), and why.
+  std::optional<std::string> restart_due(Clock::time_point now) const {
+    if (new_session_) {
+      char hex[17];
+      std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(*session_));
+      return "new world session " + std::string(hex);
+    }
+    if (silent(now)) return std::string("nothing from the world");
+    return std::nullopt;
+  }
+
   /// The last world session heard, if any.
   std::optional<std::uint64_t> session() const { return session_; }
 
@@ -58,6 +76,7 @@ class WorldWatch {
   std::optional<std::uint64_t> session_;
   bool heard_since_connect_ = false;
   bool stream_heard_ = false;
+  bool new_session_ = false;  // heard on this participant; cleared by connected()
   Clock::time_point last_heard_{};
 };
 
