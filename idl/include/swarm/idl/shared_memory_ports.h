@@ -21,7 +21,6 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
-#include <sstream>
 #include <string>
 #include <thread>
 
@@ -51,24 +50,16 @@ enum class PortReader { none, alive, dead };
 inline PortReader port_reader(int port) {
   struct stat st {};
   if (::stat((shared_memory_port_file(port) + "_el").c_str(), &st) != 0) return PortReader::none;
-  // Lines like "3: FLOCK  ADVISORY  WRITE 2351 00:19:1234 0 EOF" (device in hex, inode).
-  const std::string inode = ":" + std::to_string(st.st_ino) + " ";
+  // Lines like "3: FLOCK  ADVISORY  WRITE 2351 00:19:1234 0 EOF": the kernel prints the file
+  // as "%02x:%02x:%lu" (device major, minor, inode).
+  char file[64];
+  std::snprintf(file, sizeof file, " %02x:%02x:%llu ", major(st.st_dev), minor(st.st_dev),
+                static_cast<unsigned long long>(st.st_ino));
   std::ifstream locks("/proc/locks");
   std::string line;
   while (std::getline(locks, line)) {
-    if (line.find(inode) == std::string::npos || line.find("FLOCK") == std::string::npos) continue;
-    std::istringstream words(line);
-    std::string w;
-    while (words >> w) {
-      unsigned maj = 0, min = 0;
-      unsigned long long ino = 0;
-      if (std::sscanf(w.c_str(), "%x:%x:%llu", &maj, &min, &ino) == 3 &&
-          w.find(':') != w.rfind(':')) {
-        if (ino == st.st_ino && maj == major(st.st_dev) && min == minor(st.st_dev)) {
-          return PortReader::alive;
-        }
-        break;
-      }
+    if (line.find(file) != std::string::npos && line.find("FLOCK") != std::string::npos) {
+      return PortReader::alive;
     }
   }
   return PortReader::dead;
