@@ -128,15 +128,10 @@ rtps::Locator_t shared_memory_locator(const rtps::GuidPrefix_t& prefix) {
 // connect (-1: holds nothing). A lock file: the kernel releases it if the process dies.
 class ConnectTurn {
  public:
-  explicit ConnectTurn(int domain_id) {
-    if (domain_id < 0) return;
-    const std::string path = "/dev/shm/swarmsim_domain" + std::to_string(domain_id) + "_connect.lock";
-    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-    if (fd_ >= 0 && ::flock(fd_, LOCK_EX) != 0) {
-      ::close(fd_);
-      fd_ = -1;  // no turns then; Fast DDS still works, only less reliably at hundreds
-    }
-  }
+  // Without the lock (it cannot be opened or taken) there are no turns: Fast DDS still works,
+  // only less reliably with hundreds of clients.
+  explicit ConnectTurn(int domain_id)
+      : fd_(domain_id < 0 ? -1 : lock_file(connect_lock_path(domain_id), true)) {}
   ~ConnectTurn() {
     if (fd_ >= 0) ::close(fd_);
   }

@@ -44,16 +44,28 @@ inline std::string participant_lock_path(int domain_id, int id) {
          std::to_string(id) + ".lock";
 }
 
-/// Locks `id` for this process (the kernel drops it when the process dies): the open file, or
-/// -1 if another live process holds it. Without a lock directory: -2 (nothing to go by).
-inline int lock_participant_id(int domain_id, int id) {
-  const int fd = ::open(participant_lock_path(domain_id, id).c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+/// The lock file by which the clients of `domain_id` on this host take turns to connect.
+inline std::string connect_lock_path(int domain_id) {
+  return "/dev/shm/swarmsim_domain" + std::to_string(domain_id) + "_connect.lock";
+}
+
+/// Opens `path` (creating it) and locks it for this process with flock() (the kernel drops the
+/// lock when the process dies), waiting for it if `wait`: the open file, to close to unlock;
+/// -1 if the lock was not taken; -2 if the file cannot be opened (nothing to go by).
+inline int lock_file(const std::string& path, bool wait) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
   if (fd < 0) return -2;
-  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+  if (::flock(fd, wait ? LOCK_EX : LOCK_EX | LOCK_NB) != 0) {
     ::close(fd);
     return -1;
   }
   return fd;
+}
+
+/// Locks `id` for this process: the open file, or -1 if another live process holds it. Without
+/// a lock directory: -2 (nothing to go by).
+inline int lock_participant_id(int domain_id, int id) {
+  return lock_file(participant_lock_path(domain_id, id), false);
 }
 
 /// Removes the Fast DDS shared-memory port files that dead processes of `domain_id` left behind
