@@ -5,7 +5,7 @@ add_executable(swarm swarm_main.cpp experiment.cpp launch.cpp)
 # swarm launch starts these from its own directory.
 add_dependencies(swarm world_server comm_bridge robot_agent)
 target_link_libraries(swarm PRIVATE swarm::world_server CLI11::CLI11 yaml-cpp swarm_warnings)
-# participant_ids.h only (header, no Fast DDS): launch cleans up a domain's stale port files.
+# participant_ids.h only (header, no Fast DDS): the DDS domain range that launch and bench check.
 target_include_directories(swarm PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 
 # `swarm plot` and `swarm render` run tools/plots/swarm_plot.py with a Python 3 that has numpy,

@@ -113,12 +113,12 @@ std::optional<int> LaunchCommand::run() {
   const std::string dom = std::to_string(domain), lease = std::to_string(lease_s_);
   const std::string logs = out + "/logs/";
 
-  // Stale shared-memory segments of killed runs would otherwise pile up in /dev/shm; and port
-  // files of this domain's dead processes would make its agents skip their participant ids.
+  // Stale shared-memory segments of killed runs would otherwise pile up in /dev/shm. (The port
+  // files this domain's dead processes left are the world server's to remove: it does so before
+  // it opens its discovery port, and agents create their participants only after that.)
   if (system("fastdds shm clean >/dev/null 2>&1") != 0) {
     std::fprintf(stderr, "launch: 'fastdds shm clean' failed (is fastdds-tools installed?)\n");
   }
-  idl::remove_stale_port_files(domain);
 
   struct sigaction sa {};
   sa.sa_handler = [](int) { g_interrupted = 1; };
