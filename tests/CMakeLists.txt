@@ -14,7 +14,9 @@ function(swarm_add_tests part)
     target_link_libraries(${name} PRIVATE Catch2::Catch2 swarm::${part} swarm_warnings)
     target_compile_definitions(${name} PRIVATE
       SWARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SWARM_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-    catch_discover_tests(${name} TEST_PREFIX "${part}/" PROPERTIES TIMEOUT 600)
+    # Exit code 77: the test could not run here and says why (e.g. test_multihost without root).
+    # A Catch2 test case run alone exits with its number of failed test cases, 0 or 1.
+    catch_discover_tests(${name} TEST_PREFIX "${part}/" PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
   endforeach()
 endfunction()
 
@@ -35,4 +37,7 @@ add_dependencies(test_cli swarm)
 # The distributed tests start the world server, the comm bridge and agents, and swarm launch.
 add_dependencies(test_distributed swarm world_server comm_bridge robot_agent)
 target_include_directories(test_distributed PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
+# The multi-host test runs the same processes in two network namespaces of its own.
+add_dependencies(test_multihost swarm world_server comm_bridge robot_agent)
+target_include_directories(test_multihost PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 add_dependencies(test_experiment swarm)

@@ -1,0 +1,198 @@
+#pragma once
+// Processes of a distributed run started by a test: world server, comm bridge and agents on
+// one DDS domain, in one temporary directory, each stopped by pid when the test ends.
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "swarm/idl/participant_ids.h"
+
+extern char** environ;
+
+namespace swarm_test {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+inline std::string bin(const std::string& name) { return std::string(SWARM_BIN_DIR) + "/" + name; }
+
+inline std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+inline nlohmann::json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  REQUIRE(in);
+  return nlohmann::json::parse(in);
+}
+
+// Processes started by one test, on one DDS domain, in one temporary directory.
+class Processes {
+ public:
+  explicit Processes(int domain) : domain_(domain) {
+    char tmpl[] = "/tmp/swarm-dist-XXXXXX";
+    dir_ = mkdtemp(tmpl);
+    swarm::idl::remove_stale_port_files(domain);  // of earlier runs on this domain, as launch does
+  }
+  ~Processes() {
+    for (auto& [pid, name] : pids_) kill(pid, SIGKILL);
+    for (auto& [pid, name] : pids_) waitpid(pid, nullptr, 0);
+    if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) {
+      // nothing to clean, or the tool is missing: either way nothing of ours is left running
+    }
+    if (std::getenv("SWARM_KEEP_TEST_DIRS")) {
+      std::printf("kept %s\n", dir_.c_str());
+    } else {
+      fs::remove_all(dir_);
+    }
+  }
+  const fs::path& dir() const { return dir_; }
+  std::string domain() const { return std::to_string(domain_); }
+
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(dir_ / name) << text;
+    return (dir_ / name).string();
+  }
+
+  /// Processes started from now on run under `prefix` (e.g. {"ip", "netns", "exec", NS}: in
+  /// network namespace NS); {}: directly.
+  void run_under(std::vector<std::string> prefix) { prefix_ = std::move(prefix); }
+
+  pid_t start(const std::string& name, std::vector<std::string> argv) {
+    argv.insert(argv.begin(), prefix_.begin(), prefix_.end());
+    std::vector<char*> cargs;
+    for (auto& a : argv) cargs.push_back(a.data());
+    cargs.push_back(nullptr);
+    const std::string log = (dir_ / (name + ".out")).string();
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    pid_t pid = 0;
+    const int rc = posix_spawnp(&pid, cargs[0], &actions, nullptr, cargs.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    REQUIRE(rc == 0);
+    pids_[pid] = name;
+    return pid;
+  }
+
+  // Starts a world server writing run directory `run` and log `world.log` (`<run>-world.log`
+  // for any other run); tick(), summary() and wait_for_log() follow the latest world.
+  pid_t start_world(const std::string& scenario, const std::vector<std::string>& extra = {},
+                    const std::string& run = "run") {
+    run_ = run;
+    world_log_ = run == "run" ? "world.log" : run + "-world.log";
+    std::vector<std::string> args = {bin("world_server"), scenario, "--out", (dir_ / run).string(),
+                                     "--domain", domain(), "--log", (dir_ / world_log_).string(),
+                                     "--join-timeout", "60"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return world_ = start("world-" + run, args);
+  }
+  pid_t start_bridge(const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args = {bin("comm_bridge"), "--domain", domain(), "--log",
+                                     (dir_ / "bridge.log").string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return start("bridge", args);
+  }
+  pid_t start_agent(int id, const std::vector<std::string>& extra = {}) {
+    const std::string name = "agent" + std::to_string(id) + "-" + std::to_string(++agents_started_);
+    std::vector<std::string> args = {bin("robot_agent"), "--id", std::to_string(id), "--domain",
+                                     domain(), "--log", (dir_ / (name + ".log")).string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return start(name, args);
+  }
+
+  // Waits for a process to exit; its exit code, or -1 on timeout.
+  int wait(pid_t pid, double timeout_s) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < deadline) {
+      int status = 0;
+      if (waitpid(pid, &status, WNOHANG) == pid) {
+        pids_.erase(pid);
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return -1;
+  }
+  int wait_world(double timeout_s = 120) { return wait(world_, timeout_s); }
+
+  // The world's tick from its status file (-1 before it runs).
+  long tick() const {
+    std::ifstream in(dir_ / run_ / "status.json");
+    if (!in) return -1;
+    const auto s = nlohmann::json::parse(in, nullptr, false);
+    if (s.is_discarded() || s.value("phase", "") == "waiting") return -1;
+    return s.value("tick", -1L);
+  }
+  bool wait_for_tick(long t, double timeout_s = 60) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < deadline) {
+      if (tick() >= t) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
+  bool wait_for_log(const std::string& text, double timeout_s = 30) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < deadline) {
+      if (slurp(dir_ / world_log_).find(text) != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  }
+  nlohmann::json summary() const { return read_json(dir_ / run_ / "summary.json"); }
+
+ private:
+  int domain_;
+  fs::path dir_;
+  std::map<pid_t, std::string> pids_;
+  std::vector<std::string> prefix_;
+  pid_t world_ = 0;
+  std::string run_ = "run", world_log_ = "world.log";
+  int agents_started_ = 0;
+};
+
+inline std::string small_scenario(int robots, double duration_s, const std::string& extra = "") {
+  return "seed: 11\nduration_s: " + std::to_string(duration_s) + "\nrobots: {count: " +
+         std::to_string(robots) +
+         ", placement: {radius_m: 1.2}}\narena: {shape: circle, radius_m: 2}\n" + extra;
+}
+
+// Processes of ours still alive whose command line names `domain_flag`.
+inline int processes_on_domain(const std::string& domain) {
+  int count = 0;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string pid = entry.path().filename();
+    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(entry.path() / "cmdline");
+    std::string cmd((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (auto& c : cmd) c = c == '\0' ? ' ' : c;
+    const bool ours = cmd.find("world_server") != std::string::npos ||
+                      cmd.find("robot_agent") != std::string::npos ||
+                      cmd.find("comm_bridge") != std::string::npos;
+    if (ours && cmd.find("--domain " + domain + " ") != std::string::npos) ++count;
+  }
+  return count;
+}
+
+}  // namespace swarm_test
