@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -105,6 +106,16 @@ std::optional<int> LaunchCommand::run() {
     std::fprintf(stderr, "launch: DDS domain %d is out of range 0..%d (each domain takes 1000 ports "
                  "from 7400)\n", domain, idl::kMaxDomainId);
     return 2;
+  }
+  // Past this many agent processes per core, a launch on our 2-core test machine did not get
+  // every agent joined (150 joined in 10-17 s, 200 never did): say so before starting them.
+  constexpr int kAgentsPerCoreSeenToJoin = 75;
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (sc.robots.count > kAgentsPerCoreSeenToJoin * cores) {
+    std::fprintf(stderr,
+                 "launch: warning: %d agent processes on %d cores; on a 2-core machine 150 agents "
+                 "joined and 200 did not (Fast DDS discovery stalls, see docs/performance.md)\n",
+                 sc.robots.count, cores);
   }
   make_run_dir(out + "/logs");
   fs::remove(fs::path(out) / "status.json");
