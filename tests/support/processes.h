@@ -51,7 +51,7 @@ class Processes {
   explicit Processes(int domain) : domain_(domain) {
     char tmpl[] = "/tmp/swarm-dist-XXXXXX";
     dir_ = mkdtemp(tmpl);
-    swarm::idl::remove_stale_port_files(domain);  // of earlier runs on this domain, as launch does
+    swarm::idl::remove_stale_port_files(domain);  // of earlier runs here (the world does it too)
   }
   ~Processes() {
     for (auto& [pid, name] : pids_) kill(pid, SIGKILL);
