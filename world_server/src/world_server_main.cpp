@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -109,6 +110,12 @@ class WorldParticipantListener : public idl::LoggingParticipantListener {
  private:
   Inbox& inbox_;
 };
+
+// The lease the world's own participants announce. Peers drop a participant they heard nothing
+// from for its lease; with 2 s, agents of a 150-agent launch sometimes dropped the world while
+// discovery kept it busy, lost its endpoints, fell silent and left. A dead world is noticed
+// by its silence (3 s, idl::WorldWatch), not by this lease; a dead agent still within its own.
+constexpr double kWorldLeaseS = 10.0;
 
 struct Options {
   std::string scenario;
@@ -297,11 +304,13 @@ class DistributedWorld {
   static idl::DdsOptions server_options(idl::DdsOptions o) {
     o.discovery_server = true;
     o.participant_id = idl::kDiscoveryParticipantId;
+    o.lease_s = std::max(o.lease_s, kWorldLeaseS);
     return o;
   }
   static idl::DdsOptions client_options(idl::DdsOptions o) {
     o.discovery_server = false;
     o.participant_id = idl::kWorldParticipantId;
+    o.lease_s = std::max(o.lease_s, kWorldLeaseS);
     return o;
   }
 
