@@ -32,11 +32,14 @@ class TwoHosts {
     ok_ = sh("mkdir -p " + dir_) &&
           // A persistent mount namespace is bound to a file on a private mount.
           sh("mount --bind " + dir_ + " " + dir_) && sh("mount --make-private " + dir_) &&
-          sh("ip link add veth_a type veth peer name veth_b");
+          // Made in the host's namespace (without addresses) and moved at once, under names of
+          // this process's own; inside the namespaces they are renamed veth_a and veth_b.
+          sh("ip link add " + link("a") + " type veth peer name " + link("b"));
     for (const char* host : {"a", "b"}) {
       const std::string ns = tag_ + host, mnt = dir_ + "/" + host + ".mnt";
       const std::string dev = std::string("veth_") + host;
-      ok_ = ok_ && sh("ip netns add " + ns) && sh("ip link set " + dev + " netns " + ns) &&
+      ok_ = ok_ && sh("ip netns add " + ns) && sh("ip link set " + link(host) + " netns " + ns) &&
+            sh("ip -n " + ns + " link set " + link(host) + " name " + dev) &&
             sh("ip -n " + ns + " addr add " + address(host) + "/24 dev " + dev) &&
             sh("ip -n " + ns + " link set lo up") && sh("ip -n " + ns + " link set " + dev + " up") &&
             sh("touch " + mnt) &&
@@ -56,7 +59,7 @@ class TwoHosts {
       sh("umount " + dir_ + "/" + host + ".mnt");
       sh("ip netns del " + tag_ + host);  // and its end of the veth pair, so both ends
     }
-    sh("ip link del veth_a");  // if it was never moved into a namespace
+    sh("ip link del " + link("a"));  // if it was never moved into a namespace
     sh("umount " + dir_);
     sh("rm -rf " + dir_);
   }
@@ -77,6 +80,8 @@ class TwoHosts {
   }
 
  private:
+  // The name of host `host`'s end of the link while it is in the host's namespace.
+  std::string link(const std::string& host) const { return "swt" + std::to_string(getpid()) + host; }
   std::string tag_, dir_;
   bool ok_ = false;
   int lossy_ends_ = 0;
