@@ -162,6 +162,13 @@ class Processes {
   }
   nlohmann::json summary() const { return read_json(dir_ / run_ / "summary.json"); }
 
+  /// Runs `scenario` in process (`swarm run`) into `<dir>/in_process`; that run directory.
+  fs::path run_in_process(const std::string& scenario) const {
+    const fs::path out = dir_ / "in_process";
+    REQUIRE(std::system((bin("swarm") + " run " + scenario + " --out " + out.string() + " >/dev/null").c_str()) == 0);
+    return out;
+  }
+
  private:
   int domain_;
   fs::path dir_;

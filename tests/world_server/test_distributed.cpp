@@ -114,12 +114,11 @@ TEST_CASE("in-process and distributed runs of a 5-robot, 300-tick scenario give 
   Processes p(31);
   const std::string sc = p.write("parity.yaml", small_scenario(5, 30.0,
                                                                "comm: {collisions: probabilistic}\n"));
-  const std::string in_process = (p.dir() / "in_process").string();
-  REQUIRE(std::system((bin("swarm") + " run " + sc + " --out " + in_process + " >/dev/null").c_str()) == 0);
+  const fs::path in_process = p.run_in_process(sc);
   const std::string launched = (p.dir() / "launched").string();
   REQUIRE(std::system((bin("swarm") + " launch " + sc + " --domain " + p.domain() + " --out " +
                        launched + " >/dev/null 2>&1").c_str()) == 0);
-  const auto a = read_json(fs::path(in_process) / "summary.json");
+  const auto a = read_json(in_process / "summary.json");
   const auto b = read_json(fs::path(launched) / "summary.json");
   REQUIRE(a["ticks"] == 300);
   REQUIRE(b["trajectory_hash"] == a["trajectory_hash"]);
@@ -133,7 +132,7 @@ TEST_CASE("in-process and distributed runs of a 5-robot, 300-tick scenario give 
     INFO(key);
     CHECK(b[key] == value);
   }
-  CHECK(slurp(fs::path(launched) / "timeseries.csv") == slurp(fs::path(in_process) / "timeseries.csv"));
+  CHECK(slurp(fs::path(launched) / "timeseries.csv") == slurp(in_process / "timeseries.csv"));
 }
 
 TEST_CASE("a 10-agent launch runs to the end and every process it started is gone afterwards",
@@ -295,7 +294,5 @@ TEST_CASE("a restarted world is a new session: agents and bridge reset and the r
   REQUIRE(s["ticks_without_deliveries"] == 0);
   REQUIRE(s["robots_lost"].empty());
   // A fresh session: the same run as an uninterrupted one of the second scenario.
-  const std::string in_process = (p.dir() / "in_process").string();
-  REQUIRE(std::system((bin("swarm") + " run " + second + " --out " + in_process + " >/dev/null").c_str()) == 0);
-  CHECK(s["trajectory_hash"] == read_json(fs::path(in_process) / "summary.json")["trajectory_hash"]);
+  CHECK(s["trajectory_hash"] == read_json(p.run_in_process(second) / "summary.json")["trajectory_hash"]);
 }

@@ -124,7 +124,5 @@ TEST_CASE("a run across two hosts (network namespaces, over UDP) is the same run
   // The frames went over the link, not through shared memory: host b received 467 kB in this
   // run as written (400 frames and the rest), a run's discovery traffic alone is far less.
   CHECK(hosts.received_by_b() > 100 * 1000);
-  const std::string in_process = (p.dir() / "in_process").string();
-  REQUIRE(std::system((bin("swarm") + " run " + sc + " --out " + in_process + " >/dev/null").c_str()) == 0);
-  CHECK(s["trajectory_hash"] == read_json(fs::path(in_process) / "summary.json")["trajectory_hash"]);
+  CHECK(s["trajectory_hash"] == read_json(p.run_in_process(sc) / "summary.json")["trajectory_hash"]);
 }
