@@ -22,7 +22,7 @@ target_include_directories(swarm_idl_generated SYSTEM PUBLIC ${gen_dir})
 target_link_libraries(swarm_idl_generated PUBLIC fastrtps fastcdr)
 set_target_properties(swarm_idl_generated PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(swarm_idl src/convert.cpp src/participant.cpp)
+add_library(swarm_idl src/convert.cpp src/participant.cpp src/kept_segments.cpp)
 add_library(swarm::idl ALIAS swarm_idl)
 target_include_directories(swarm_idl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(swarm_idl

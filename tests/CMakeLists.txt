@@ -23,6 +23,7 @@ endfunction()
 swarm_add_tests(robot_agent)
 swarm_add_tests(comm_model)
 swarm_add_tests(world_server)
+swarm_add_tests(idl)
 
 # ---- Link check (robot_agent) -------------------------------------------------------------------
 # The controller library links neither Fast DDS nor Box2D: its transitive link interface (walked
@@ -41,3 +42,5 @@ target_include_directories(test_distributed PRIVATE ${PROJECT_SOURCE_DIR}/idl/in
 add_dependencies(test_multihost swarm world_server comm_bridge robot_agent)
 target_include_directories(test_multihost PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 add_dependencies(test_experiment swarm)
+# The work-around tests ask the dynamic linker about the executables.
+add_dependencies(test_fastdds_workarounds world_server comm_bridge robot_agent)

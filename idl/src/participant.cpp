@@ -1,5 +1,7 @@
 #include "swarm/idl/participant.h"
 
+#include "swarm/idl/kept_segments.h"
+
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -316,18 +318,23 @@ dds::DomainParticipant* DdsNode::create_participant(const DdsOptions& options,
                            qos.wire_protocol().participant_id != kWorldParticipantId;
   const ConnectTurn turn(takes_turns ? options.domain_id : -1);
   if (p->enable() != ReturnCode_t::RETCODE_OK) {  // e.g. the id's ports are taken
-    factory->delete_participant(p);
+    delete_participant(p);
     return nullptr;
   }
   return p;
 }
 
 DdsNode::~DdsNode() {
-  if (participant_) {
-    participant_->delete_contained_entities();
-    dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
-  }
+  if (participant_) delete_participant(participant_);
   unlock_participant_id();
+}
+
+void DdsNode::delete_participant(dds::DomainParticipant* p) {
+  // Peers may still hold descriptors of samples in this participant's segments: keep their
+  // names (see kept_segments.h).
+  const SegmentKeeper keep(shared_memory_ ? own_shared_memory_segments() : std::vector<std::string>{});
+  p->delete_contained_entities();
+  dds::DomainParticipantFactory::get_instance()->delete_participant(p);
 }
 
 // Shared-memory ports do not refuse a second owner the way UDP ports do (the second process

@@ -123,6 +123,8 @@ class DdsNode {
   }
 
  private:
+  // Deletes `p` and its entities, keeping the names of its shared-memory segments.
+  void delete_participant(dds::DomainParticipant* p);
   // A participant with id qos.wire_protocol().participant_id, or nullptr if it cannot be made.
   dds::DomainParticipant* create_participant(const DdsOptions& options,
                                              dds::DomainParticipantQos qos,
