@@ -31,6 +31,7 @@ using Clock = std::chrono::steady_clock;
 
 volatile sig_atomic_t g_interrupted = 0;
 
+
 // Starts `argv` with stdout and stderr appended to `log`; returns its pid (throws on failure).
 pid_t spawn_logged(const std::vector<std::string>& argv, const std::string& log) {
   std::vector<char*> cargs;
@@ -48,12 +49,17 @@ pid_t spawn_logged(const std::vector<std::string>& argv, const std::string& log)
   return pid;
 }
 
-// Prints the run's progress from the world server's status.json.
-void show_progress(const fs::path& status_file, bool tty, Clock::time_point start) {
+// The world server's status.json (null until it is written).
+nlohmann::json read_status(const fs::path& status_file) {
   std::ifstream in(status_file);
-  if (!in) return;
+  if (!in) return nullptr;
   nlohmann::json s = nlohmann::json::parse(in, nullptr, false);
-  if (s.is_discarded()) return;
+  return s.is_discarded() ? nlohmann::json(nullptr) : s;
+}
+
+// Prints the run's progress from the world server's status `s`.
+void show_progress(const nlohmann::json& s, bool tty, Clock::time_point start) {
+  if (!s.is_object()) return;
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
   char line[200];
   if (s.value("phase", "") == "waiting") {
@@ -89,6 +95,9 @@ void LaunchCommand::add_to(CLI::App& app) {
   command_->add_option("--lease", lease_s_, "Participant lease in seconds: a dead agent is "
                                             "declared lost after it")
       ->capture_default_str();
+  command_->add_option("--joining", joining_,
+                       "Agents started and not yet joined at once (default " +
+                           std::to_string(kJoiningPerCore) + " per core; 0: all at once)");
 }
 
 std::optional<int> LaunchCommand::run() {
@@ -107,14 +116,14 @@ std::optional<int> LaunchCommand::run() {
                  "from 7400)\n", domain, idl::kMaxDomainId);
     return 2;
   }
-  // Past this many agent processes per core, a launch on our 2-core test machine did not get
-  // every agent joined (150 and 200 joined, 320 never): say so before starting them.
-  constexpr int kAgentsPerCoreSeenToJoin = 100;
+  // More agent processes per core than were ever tried on our 2-core test machine (320 joined
+  // there, in about 75 s): say so before starting them.
+  constexpr int kAgentsPerCoreTried = 160;
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  if (sc.robots.count > kAgentsPerCoreSeenToJoin * cores) {
+  if (sc.robots.count > kAgentsPerCoreTried * cores) {
     std::fprintf(stderr,
-                 "launch: warning: %d agent processes on %d cores; on a 2-core machine 200 agents "
-                 "joined and 320 did not (see docs/performance.md)\n",
+                 "launch: warning: %d agent processes on %d cores: more per core than ever tried "
+                 "(on 2 cores 320 agents joined in about 75 s; see docs/performance.md)\n",
                  sc.robots.count, cores);
   }
   make_run_dir(out + "/logs");
@@ -160,17 +169,28 @@ std::optional<int> LaunchCommand::run() {
     for (const auto& s : sets) world_args.insert(world_args.end(), {"--set", s});
     start_child("world_server", world_args);
     start_child("comm_bridge", {(bin / "comm_bridge").string(), "--domain", dom, "--lease", lease});
-    for (int r = 0; r < sc.robots.count; ++r) {
-      start_child("robot_agent_" + std::to_string(r),
-                  {(bin / "robot_agent").string(), "--id", std::to_string(r), "--domain", dom,
-                   "--lease", lease});
-    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "launch: %s\n", e.what());
     g_interrupted = 1;
   }
-  std::fprintf(stderr, "launch: %zu processes on DDS domain %d; logs in %s\n", children.size(),
+  const int joining = joining_ >= 0 ? joining_ : kJoiningPerCore * cores;
+  std::fprintf(stderr, "launch: %d processes on DDS domain %d; logs in %s\n", sc.robots.count + 2,
                domain, logs.c_str());
+  int agents_started = 0;
+  auto start_agents = [&](int joined) {
+    while (!g_interrupted && agents_started < sc.robots.count &&
+           (joining == 0 || agents_started - joined < joining)) {
+      const std::string r = std::to_string(agents_started++);
+      try {
+        start_child("robot_agent_" + r, {(bin / "robot_agent").string(), "--id", r, "--domain",
+                                         dom, "--lease", lease});
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "launch: %s\n", e.what());
+        g_interrupted = 1;
+      }
+    }
+  };
+  start_agents(0);
 
   // Wait for the world server, showing progress; forward an interrupt to it.
   const bool tty = isatty(2);
@@ -197,9 +217,15 @@ std::optional<int> LaunchCommand::run() {
       }
       forwarded = true;
     }
-    if (Clock::now() - last_progress > std::chrono::milliseconds(tty ? 200 : 5000)) {
-      show_progress(fs::path(out) / "status.json", tty, start);
-      last_progress = Clock::now();
+    if (agents_started < sc.robots.count || Clock::now() - last_progress > std::chrono::milliseconds(tty ? 200 : 5000)) {
+      const nlohmann::json status = read_status(fs::path(out) / "status.json");
+      if (agents_started < sc.robots.count && status.is_object()) {
+        start_agents(status.value("robots_joined", 0));
+      }
+      if (Clock::now() - last_progress > std::chrono::milliseconds(tty ? 200 : 5000)) {
+        show_progress(status, tty, start);
+        last_progress = Clock::now();
+      }
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }

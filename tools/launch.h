@@ -11,6 +11,11 @@ namespace swarm {
 /// Registers `swarm launch` on `app`; run() executes it when it was chosen.
 class LaunchCommand {
  public:
+  /// Agents are started as a stream, at most this many per core started and not yet joined:
+  /// 320 agents started at once on 2 cores starved the world server, which dropped them by
+  /// lease, and none joined (docs/performance.md, "Past 100 agents").
+  static constexpr int kJoiningPerCore = 32;
+
   /// Adds the subcommand and its options to `app`.
   void add_to(CLI::App& app);
   /// The exit code when `launch` was parsed (the world server's), else nothing.
@@ -25,6 +30,7 @@ class LaunchCommand {
   int domain_ = -1;
   double join_timeout_s_ = 60.0;
   double lease_s_ = 2.0;
+  int joining_ = -1;  // agents started and not yet joined at once; -1: kJoiningPerCore per core
 };
 
 }  // namespace swarm
