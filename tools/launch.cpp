@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "swarm/idl/join_timeout.h"
 #include "swarm/idl/participant_ids.h"
 #include "swarm/world/run_output.h"
 #include "swarm/world/scenario.h"
@@ -90,8 +91,7 @@ void LaunchCommand::add_to(CLI::App& app) {
   command_->add_option("--seed", seed_, "Run seed (same as --set seed=N)");
   command_->add_option("--out", out_, "Run directory (default runs/<scenario>-seed<N>-launch)");
   command_->add_option("--domain", domain_, "DDS domain id (default $SWARM_DOMAIN or 0)");
-  command_->add_option("--join-timeout", join_timeout_s_, "Seconds to wait for every agent")
-      ->capture_default_str();
+  command_->add_option("--join-timeout", join_timeout_s_, idl::kJoinTimeoutHelp);
   command_->add_option("--lease", lease_s_, "Participant lease in seconds: a dead agent is "
                                             "declared lost after it")
       ->capture_default_str();
@@ -164,8 +164,10 @@ std::optional<int> LaunchCommand::run() {
   int world_rc = 1;
   try {
     std::vector<std::string> world_args = {(bin / "world_server").string(), scenario_, "--out", out,
-                                           "--domain", dom, "--lease", lease, "--join-timeout",
-                                           std::to_string(join_timeout_s_)};
+                                           "--domain", dom, "--lease", lease};
+    if (join_timeout_s_) {
+      world_args.insert(world_args.end(), {"--join-timeout", std::to_string(*join_timeout_s_)});
+    }
     for (const auto& s : sets) world_args.insert(world_args.end(), {"--set", s});
     start_child("world_server", world_args);
     start_child("comm_bridge", {(bin / "comm_bridge").string(), "--domain", dom, "--lease", lease});

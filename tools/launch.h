@@ -28,7 +28,7 @@ class LaunchCommand {
   std::optional<std::uint64_t> seed_;
   std::string out_;
   int domain_ = -1;
-  double join_timeout_s_ = 60.0;
+  std::optional<double> join_timeout_s_;  // unset: the world server's default
   double lease_s_ = 2.0;
   int joining_ = -1;  // agents started and not yet joined at once; -1: kJoiningPerCore per core
 };

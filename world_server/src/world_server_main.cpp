@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "swarm/idl/cli.h"
+#include "swarm/idl/join_timeout.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
 #include "swarm/world/run_output.h"
@@ -122,7 +123,7 @@ struct Options {
   std::vector<std::string> sets;
   std::optional<std::uint64_t> seed;
   std::string out;
-  double join_timeout_s = 60.0;
+  std::optional<double> join_timeout_s;  // unset: idl::default_join_timeout_s()
   std::string log_file;
   idl::DdsOptions dds;
 };
@@ -462,7 +463,7 @@ class DistributedWorld {
 
   bool wait_for_participants() {
     const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                             std::chrono::duration<double>(options_.join_timeout_s));
+                                             std::chrono::duration<double>(*options_.join_timeout_s));
     auto last_report = Clock::now();
     auto ready = [&] {
       std::size_t joined = 0;
@@ -503,7 +504,7 @@ class DistributedWorld {
         }
       }
       spdlog::error("only {} of {} agents joined within {:.0f} s{}{}", joined_, n_,
-                    options_.join_timeout_s, missing.empty() ? "" : "; missing ids: ", missing);
+                    *options_.join_timeout_s, missing.empty() ? "" : "; missing ids: ", missing);
       return false;
     }
     // The bridge: wait for it within the same timeout, run without it if it does not come.
@@ -619,8 +620,7 @@ int main(int argc, char** argv) {
   app.add_option("--seed", opt.seed, "Run seed");
   app.add_option("--out", opt.out, "Run directory to write");
   idl::add_dds_options(app, opt.dds, "--listen", "Address agents reach this server on");
-  app.add_option("--join-timeout", opt.join_timeout_s, "Seconds to wait for every agent")
-      ->capture_default_str();
+  app.add_option("--join-timeout", opt.join_timeout_s, idl::kJoinTimeoutHelp);
   app.add_option("--log", opt.log_file, "Log file");
   CLI11_PARSE(app, argc, argv);
   idl::setup_process_logging("world_server", opt.log_file);
@@ -630,6 +630,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> sets = opt.sets;
     if (opt.seed) sets.push_back("seed=" + std::to_string(*opt.seed));
     const Scenario scenario = load_scenario(opt.scenario, sets);
+    if (!opt.join_timeout_s) opt.join_timeout_s = idl::default_join_timeout_s(scenario.robots.count);
     if (!opt.out.empty()) make_run_dir(opt.out);
     if (opt.dds.local()) wait_for_dead_worlds_clients(opt.dds);
     // What a killed world (or its killed agents) left in /dev/shm: a new world must not reuse
