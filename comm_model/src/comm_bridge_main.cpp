@@ -57,12 +57,14 @@ class Bridge : public dds::DataReaderListener {
       while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data || !heard(s.world_session(), true)) continue;
         if (s.world_session() == session_ && s.phase() == 2) finished_ = true;
+        watch_.set_running(s.phase() == 1);
       }
       changed_.notify_all();
     } else if (reader == state_reader_) {
       swarm_dds::WorldState state;
       while (reader->take_next_sample(&state, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data || !heard(state.world_session(), true)) continue;
+        watch_.set_running(true);  // world states come only while the run is on
         if (!params_) {
           if (early_states_.size() == kMaxEarlyStates) early_states_.pop_front();
           early_states_.push_back(std::move(state));

@@ -248,6 +248,7 @@ class Agent {
     const bool running = s.phase() == 1;
     if (running && !running_) last_frame_ = Clock::now();  // the watchdog starts with the run
     running_ = running;
+    watch_.set_running(running);
     if (s.phase() == 2) finished_ = true;
     changed_.notify_all();
   }
@@ -260,6 +261,7 @@ class Agent {
       return;
     }
     last_frame_ = Clock::now();
+    watch_.set_running(true);
     const SensorFrame frame = idl::from_dds(sample);
     ActuatorCommand command = controller_->step(frame);
     command.robot_id = id_;

@@ -28,7 +28,7 @@
 
 using namespace swarm_test;
 
-TEST_CASE("a client starts over on a new world session and when a world stream falls silent",
+TEST_CASE("a client starts over on a new world session and when a world stream falls silent (3 s in a run, 15 s before)",
           "[distributed][world_watch]") {
   using namespace std::chrono_literals;
   swarm::idl::WorldWatch w(3s);
@@ -39,8 +39,12 @@ TEST_CASE("a client starts over on a new world session and when a world stream f
   // A sample sent once (the run configuration) starts no silence clock.
   CHECK(w.heard(7, t0 + 1s, false));
   CHECK_FALSE(w.silent(t0 + 1h));
-  // A stream does.
+  // A stream does: before the run, after 15 s of silence.
   CHECK(w.heard(7, t0 + 2s, true));
+  CHECK_FALSE(w.silent(t0 + 17s));
+  CHECK(w.silent(t0 + 17s + 1ms));
+  // Once the run is on, after 3 s.
+  w.set_running(true);
   CHECK(w.heard(7, t0 + 3s, true));
   CHECK_FALSE(w.silent(t0 + 6s));
   CHECK_FALSE(w.restart_due(t0 + 6s));
@@ -60,6 +64,8 @@ TEST_CASE("a client starts over on a new world session and when a world stream f
   w.connected();
   CHECK_FALSE(w.restart_due(t0 + 1h + 1s));
   CHECK(w.heard(9, t0 + 1h + 2s, true));
+  CHECK_FALSE(w.silent(t0 + 1h + 5s + 1ms));  // a new participant has not heard the run is on
+  w.set_running(true);
   CHECK_FALSE(w.silent(t0 + 1h + 5s));
   CHECK(w.silent(t0 + 1h + 5s + 1ms));
 }

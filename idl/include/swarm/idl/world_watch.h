@@ -18,7 +18,10 @@ namespace swarm::idl {
 /// - its participant, having heard one world session, hears another (the world was restarted
 ///   before the client noticed any silence);
 /// - a stream the world keeps sending (run status twice a second, frames, world states) falls
-///   silent for `silence`: the world died, or this process was stopped.
+///   silent for `silence` while the run is on (`waiting_silence` before it starts: while
+///   hundreds of agents join, a busy world's status can take seconds to reach everyone, and a
+///   client starting over then only adds to the world's work: 62 of 320 agents did so in one
+///   launch): the world died, or this process was stopped.
 /// Samples sent once (the run configuration, join replies) start no silence clock: while a
 /// hundred agents join, an agent can have its configuration seconds before its status stream
 /// is matched. A new participant waits for a world as long as it takes (clients create it only
@@ -27,10 +30,16 @@ class WorldWatch {
  public:
   using Clock = std::chrono::steady_clock;
 
-  explicit WorldWatch(Clock::duration silence) : silence_(silence) {}
+  explicit WorldWatch(Clock::duration silence,
+                      Clock::duration waiting_silence = std::chrono::seconds(15))
+      : silence_(silence), waiting_silence_(waiting_silence) {}
 
   /// A (new) participant was made: nothing is heard on it yet.
-  void connected() { heard_since_connect_ = stream_heard_ = new_session_ = false; }
+  void connected() { heard_since_connect_ = stream_heard_ = new_session_ = running_ = false; }
+
+  /// Whether the world's run is on (its status says so, or frames come), as the client last
+  /// heard; not yet after connected().
+  void set_running(bool running) { running_ = running; }
 
   /// A sample of world session `session` arrived at `now`; `stream`: of a stream the world
   /// keeps sending. False: ignore the sample, because this participant heard another session
@@ -52,7 +61,9 @@ class WorldWatch {
   }
 
   /// The client should start over now: a world stream it heard on this participant is silent.
-  bool silent(Clock::time_point now) const { return stream_heard_ && now - last_heard_ > silence_; }
+  bool silent(Clock::time_point now) const {
+    return stream_heard_ && now - last_heard_ > (running_ ? silence_ : waiting_silence_);
+  }
 
   /// This participant heard a new world session and must be replaced.
   bool new_session() const { return new_session_; }
@@ -72,7 +83,8 @@ class WorldWatch {
   std::optional<std::uint64_t> session() const { return session_; }
 
  private:
-  Clock::duration silence_;
+  Clock::duration silence_, waiting_silence_;
+  bool running_ = false;
   std::optional<std::uint64_t> session_;
   bool heard_since_connect_ = false;
   bool stream_heard_ = false;
