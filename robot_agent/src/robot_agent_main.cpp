@@ -156,6 +156,7 @@ class Agent {
   // that a hundred agents starting at once do not all probe for ports from id 0.
   idl::DdsOptions client_options(idl::DdsOptions o) const {
     o.discovery_server = false;
+    o.lease_s = std::max(o.lease_s, idl::kLongLeaseS);  // lost by its commands, not its lease
     // An agent sends one small command per tick: its segment need not be the world's 4 MiB, and
     // every page of it counts in its resident memory. 512 KiB was too small: the discovery data
     // an agent sends waits there until a busy discovery server reads it.

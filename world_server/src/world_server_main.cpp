@@ -50,6 +50,8 @@ struct Slot {
   std::uint64_t agent_session = 0;
   std::uint32_t pid = 0;
   rtps::GuidPrefix_t prefix;    // the agent's participant, for liveness
+  // Since when the world has waited for a command of this robot in vain (while running).
+  std::optional<std::chrono::steady_clock::time_point> silent_since;
 };
 
 // Samples arriving on Fast DDS threads, handed to the tick loop.
@@ -112,11 +114,6 @@ class WorldParticipantListener : public idl::LoggingParticipantListener {
   Inbox& inbox_;
 };
 
-// The lease the world's own participants announce. Peers drop a participant they heard nothing
-// from for its lease; with 2 s, agents of a 150-agent launch sometimes dropped the world while
-// discovery kept it busy, lost its endpoints, fell silent and left. A dead world is noticed
-// by its silence (3 s, idl::WorldWatch), not by this lease; a dead agent still within its own.
-constexpr double kWorldLeaseS = 10.0;
 
 struct Options {
   std::string scenario;
@@ -222,6 +219,7 @@ class DistributedWorld {
       handle_events();
       // 1. Frames of tick t for every live robot, with the deliveries of tick t-1.
       std::fill(have_command_.begin(), have_command_.end(), false);
+      const auto frames_sent = Clock::now();
       for (std::size_t r = 0; r < n_; ++r) {
         if (!active(r)) continue;
         world_.sense(static_cast<RobotId>(r), frame);
@@ -252,6 +250,7 @@ class DistributedWorld {
         if (active(r) && !have_command_[r]) {
           ++missed_commands_;
           missing += (missing.empty() ? "" : " ") + std::to_string(r);
+          check_silence(r, t, frames_sent);
         }
       }
       if (!missing.empty()) spdlog::info("tick {}: no command from robot(s) {}", t, missing);
@@ -305,13 +304,13 @@ class DistributedWorld {
   static idl::DdsOptions server_options(idl::DdsOptions o) {
     o.discovery_server = true;
     o.participant_id = idl::kDiscoveryParticipantId;
-    o.lease_s = std::max(o.lease_s, kWorldLeaseS);
+    o.lease_s = std::max(o.lease_s, idl::kLongLeaseS);
     return o;
   }
   static idl::DdsOptions client_options(idl::DdsOptions o) {
     o.discovery_server = false;
     o.participant_id = idl::kWorldParticipantId;
-    o.lease_s = std::max(o.lease_s, kWorldLeaseS);
+    o.lease_s = std::max(o.lease_s, idl::kLongLeaseS);
     return o;
   }
 
@@ -393,6 +392,24 @@ class DistributedWorld {
     for (auto& [sample, prefix] : commands) handle_command(sample);
   }
 
+  // Robot r's command of tick t is missing: it is lost once the world has waited for its
+  // commands in vain for the lease (--lease, 2 s) since the frame of the first tick it missed.
+  // This, not the agent's participant lease, is how a killed agent is lost within 2 s during
+  // a run: agents announce a long lease (idl::kLongLeaseS), because a discovery server busy with
+  // hundreds of joining agents missed their 2 s lease announcements and dropped them by the
+  // hundred. Tick 0 does not count: its deadline allows for cold starts.
+  void check_silence(std::size_t r, Tick t, Clock::time_point frame_sent) {
+    if (t == 0) return;
+    Slot& slot = slots_[r];
+    if (!slot.silent_since) slot.silent_since = frame_sent;
+    const double silent_s = std::chrono::duration<double>(Clock::now() - *slot.silent_since).count();
+    if (silent_s > options_.dds.lease_s) {
+      char why[64];
+      std::snprintf(why, sizeof why, "no command from its agent for %.1f s", silent_s);
+      mark_lost(r, why);
+    }
+  }
+
   void mark_lost(std::size_t r, const std::string& why) {
     slots_[r].live = false;
     if (std::find(robots_lost_.begin(), robots_lost_.end(), r) == robots_lost_.end()) {
@@ -427,7 +444,7 @@ class DistributedWorld {
       reply.accepted(true);  // the same live agent asking again: its reply was late
     } else {
       const bool rejoin = slots_[id].joined;
-      slots_[id] = Slot{true, true, false, join.agent_session(), join.pid(), prefix};
+      slots_[id] = Slot{true, true, false, join.agent_session(), join.pid(), prefix, std::nullopt};
       has_any_command_[id] = false;  // a fresh controller: nothing of the old one is reused
       reply.accepted(true);
       spdlog::info("robot {} {} (agent pid {}, attempt {})", id, rejoin ? "rejoined" : "joined",
@@ -455,6 +472,7 @@ class DistributedWorld {
       return reject("oversize_message");
     }
     if (have_command_[id]) return reject("duplicate");  // this tick's command is in already
+    slots_[id].silent_since.reset();
     commands_[id] = idl::from_dds(sample, telemetry_[id]);
     command_tick_[id] = sample.tick();
     has_any_command_[id] = true;

@@ -23,6 +23,14 @@ namespace swarm::idl {
 
 namespace dds = eprosima::fastdds::dds;
 
+/// The participant lease the world and the agents announce, at least. Peers drop a participant
+/// they heard nothing from for the lease it announces, and a discovery server busy with
+/// hundreds of joining agents missed 2 s announcements: agents dropped the world, the world
+/// dropped agents by the hundred, and the join collapsed. A dead world is noticed by its
+/// silence (3 s in a run, idl::WorldWatch) and a dead agent by its commands (2 s, --lease, in
+/// the world server), not by these leases. The comm bridge, one process, keeps --lease.
+constexpr double kLongLeaseS = 10.0;
+
 /// Where and how a process joins the run's DDS domain.
 struct DdsOptions {
   int domain_id = 0;                 ///< DDS domain; each run (and each test) its own
