@@ -158,9 +158,11 @@ class Agent {
     o.discovery_server = false;
     o.lease_s = std::max(o.lease_s, idl::kLongLeaseS);  // lost by its commands, not its lease
     // An agent sends one small command per tick: its segment need not be the world's 4 MiB, and
-    // every page of it counts in its resident memory. 512 KiB was too small: the discovery data
-    // an agent sends waits there until a busy discovery server reads it.
-    o.shm_segment_bytes = 2u << 20;
+    // every page of it counts in its resident memory (Fast DDS zeroes it all at start). 512 KiB
+    // was too small: the discovery data an agent sends waits there until a busy discovery
+    // server reads it. 1 MiB served 320-agent joins (2 of 2); 2 MiB made the largest agent
+    // 24.3 MiB resident there, past 25 MB.
+    o.shm_segment_bytes = 1u << 20;
     if (o.participant_id < 0) {
       constexpr int kAgentIds = idl::kMaxParticipantId - idl::kFirstAgentParticipantId + 1;
       o.participant_id = idl::kFirstAgentParticipantId + static_cast<int>(id_ % kAgentIds);
