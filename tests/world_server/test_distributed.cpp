@@ -159,6 +159,24 @@ TEST_CASE("a 10-agent launch runs to the end and every process it started is gon
   REQUIRE(processes_on_domain(p.domain()) == 0);
 }
 
+TEST_CASE("a launch that starts agents three at a time, as others join, is the in-process run",
+          "[distributed]") {
+  Processes p(40);
+  const std::string sc = p.write("stream.yaml", small_scenario(10, 20.0));
+  const fs::path in_process = p.run_in_process(sc);
+  const std::string out = (p.dir() / "launched").string();
+  // The launch starts agents 3 to 9 only once it reads joins in the world's status: if it did
+  // not, the world would give up after its join timeout.
+  REQUIRE(std::system((bin("swarm") + " launch " + sc + " --joining 3 --join-timeout 30 --domain " +
+                       p.domain() + " --out " + out + " >/dev/null 2>&1").c_str()) == 0);
+  const auto s = read_json(fs::path(out) / "summary.json");
+  REQUIRE(s["robots"] == 10);
+  REQUIRE(s["robots_lost"].empty());
+  REQUIRE(s["missed_commands"] == 0);
+  REQUIRE(s["trajectory_hash"] == read_json(in_process / "summary.json")["trajectory_hash"]);
+  REQUIRE(processes_on_domain(p.domain()) == 0);
+}
+
 TEST_CASE("a killed agent is reported lost, the run finishes, and a restarted agent rejoins",
           "[distributed][faults]") {
   Processes p(33);
