@@ -32,7 +32,6 @@ using Clock = std::chrono::steady_clock;
 
 volatile sig_atomic_t g_interrupted = 0;
 
-
 // Starts `argv` with stdout and stderr appended to `log`; returns its pid (throws on failure).
 pid_t spawn_logged(const std::vector<std::string>& argv, const std::string& log) {
   std::vector<char*> cargs;
@@ -92,8 +91,8 @@ void LaunchCommand::add_to(CLI::App& app) {
   command_->add_option("--out", out_, "Run directory (default runs/<scenario>-seed<N>-launch)");
   command_->add_option("--domain", domain_, "DDS domain id (default $SWARM_DOMAIN or 0)");
   command_->add_option("--join-timeout", join_timeout_s_, idl::kJoinTimeoutHelp);
-  command_->add_option("--lease", lease_s_, "Participant lease in seconds: a dead agent is "
-                                            "declared lost after it")
+  command_->add_option("--lease", lease_s_, "A robot whose agent sends no command for this "
+                                            "long during a run is lost, s")
       ->capture_default_str();
   command_->add_option("--joining", joining_,
                        "Agents started and not yet joined at once (default " +
@@ -219,12 +218,12 @@ std::optional<int> LaunchCommand::run() {
       }
       forwarded = true;
     }
-    if (agents_started < sc.robots.count || Clock::now() - last_progress > std::chrono::milliseconds(tty ? 200 : 5000)) {
+    const bool starting = agents_started < sc.robots.count;
+    const bool report = Clock::now() - last_progress > std::chrono::milliseconds(tty ? 200 : 5000);
+    if (starting || report) {
       const nlohmann::json status = read_status(fs::path(out) / "status.json");
-      if (agents_started < sc.robots.count && status.is_object()) {
-        start_agents(status.value("robots_joined", 0));
-      }
-      if (Clock::now() - last_progress > std::chrono::milliseconds(tty ? 200 : 5000)) {
+      if (starting && status.is_object()) start_agents(status.value("robots_joined", 0));
+      if (report) {
         show_progress(status, tty, start);
         last_progress = Clock::now();
       }

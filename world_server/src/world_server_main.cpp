@@ -114,7 +114,6 @@ class WorldParticipantListener : public idl::LoggingParticipantListener {
   Inbox& inbox_;
 };
 
-
 struct Options {
   std::string scenario;
   std::vector<std::string> sets;
@@ -638,6 +637,9 @@ int main(int argc, char** argv) {
   app.add_option("--seed", opt.seed, "Run seed");
   app.add_option("--out", opt.out, "Run directory to write");
   idl::add_dds_options(app, opt.dds, "--listen", "Address agents reach this server on");
+  app.get_option("--lease")->description(
+      "A robot whose agent sends no command for this long during a run is lost, s (the "
+      "world's participants announce at least 10 s)");
   app.add_option("--join-timeout", opt.join_timeout_s, idl::kJoinTimeoutHelp);
   app.add_option("--log", opt.log_file, "Log file");
   CLI11_PARSE(app, argc, argv);
