@@ -73,6 +73,36 @@ std::vector<std::string> own_shared_memory_segments(const std::string& shm_dir) 
   return segments;
 }
 
+int remove_stale_kept_segments(const std::string& shm_dir) {
+  static const std::regex kept("swarmsim_kept_(fastrtps_[0-9a-f]{16})(_el)?");
+  std::set<std::string> segments;
+  DIR* dir = ::opendir(shm_dir.c_str());
+  if (!dir) return 0;
+  while (const dirent* e = ::readdir(dir)) {
+    const std::string name = e->d_name;
+    std::smatch m;
+    if (std::regex_match(name, m, kept)) segments.insert(m[1]);
+  }
+  ::closedir(dir);
+  // Stale unless the segment's lock file (the kept link of it, or the original) is locked:
+  // by its participant, or by the process keeping it.
+  auto held = [&](const std::string& lock) {
+    const int fd = ::open((shm_dir + "/" + lock).c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return false;
+    const bool locked = ::flock(fd, LOCK_EX | LOCK_NB) != 0;
+    ::close(fd);
+    return locked;
+  };
+  int removed = 0;
+  for (const std::string& s : segments) {
+    if (held(kept_name(s + "_el")) || held(s + "_el")) continue;
+    for (const std::string& f : {kept_name(s), kept_name(s + "_el")}) {
+      removed += ::unlink((shm_dir + "/" + f).c_str()) == 0;
+    }
+  }
+  return removed;
+}
+
 SegmentKeeper::SegmentKeeper(std::vector<std::string> segments, std::string shm_dir)
     : segments_(std::move(segments)), dir_(std::move(shm_dir)) {
   for (const std::string& s : segments_) {

@@ -103,6 +103,26 @@ TEST_CASE("SegmentKeeper puts back the names a participant's deletion removed an
   CHECK(std::system(("test $(ls " + dir.path + " | wc -l) -eq 4").c_str()) == 0);
 }
 
+TEST_CASE("stale kept segment names are removed, held ones are left") {
+  TempDir dir;
+  // What a process killed while deleting a participant leaves: the two hard links, unlocked.
+  std::ofstream(dir.file("swarmsim_kept_fastrtps_00000000000000cc")) << "segment";
+  std::ofstream(dir.file("swarmsim_kept_fastrtps_00000000000000cc_el"));
+  // A deletion in progress: the kept lock file is the live segment's, still locked.
+  FakeSegment live(dir, "fastrtps_00000000000000dd");
+  REQUIRE(::link(live.segment.c_str(), dir.file("swarmsim_kept_fastrtps_00000000000000dd").c_str()) == 0);
+  REQUIRE(::link(live.lock.c_str(), dir.file("swarmsim_kept_fastrtps_00000000000000dd_el").c_str()) == 0);
+  // A process killed between its two links leaves the segment's alone.
+  std::ofstream(dir.file("swarmsim_kept_fastrtps_00000000000000ee")) << "segment";
+  CHECK(swarm::idl::remove_stale_kept_segments(dir.path) == 3);
+  CHECK_FALSE(exists(dir.file("swarmsim_kept_fastrtps_00000000000000ee")));
+  CHECK_FALSE(exists(dir.file("swarmsim_kept_fastrtps_00000000000000cc")));
+  CHECK_FALSE(exists(dir.file("swarmsim_kept_fastrtps_00000000000000cc_el")));
+  CHECK(exists(dir.file("swarmsim_kept_fastrtps_00000000000000dd")));
+  CHECK(exists(dir.file("swarmsim_kept_fastrtps_00000000000000dd_el")));
+  CHECK(swarm::idl::remove_stale_kept_segments(dir.path) == 0);
+}
+
 TEST_CASE("Fast DDS's WriterProxy thread-id check binds to the cached thread id in every executable") {
   // Asks the dynamic linker which definition libfastrtps's own call binds to.
   for (const std::string exe : {"robot_agent", "world_server", "comm_bridge"}) {

@@ -21,6 +21,7 @@
 
 #include "swarm/idl/cli.h"
 #include "swarm/idl/join_timeout.h"
+#include "swarm/idl/kept_segments.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
 #include "swarm/world/run_output.h"
@@ -658,6 +659,9 @@ int main(int argc, char** argv) {
     if (const int n = idl::remove_stale_port_files(opt.dds.domain_id, opt.dds.port())) {
       spdlog::info("removed {} shared-memory port files that dead processes of domain {} left",
                    n, opt.dds.domain_id);
+    }
+    if (const int n = idl::remove_stale_kept_segments()) {
+      spdlog::info("removed {} kept shared-memory segment names that killed processes left", n);
     }
     DistributedWorld world(scenario, opt);
     return world.run();

@@ -26,6 +26,11 @@ namespace swarm::idl {
 /// those whose lock file ("<name>_el" in /dev/shm) it holds. `shm_dir` is for tests.
 std::vector<std::string> own_shared_memory_segments(const std::string& shm_dir = "/dev/shm");
 
+/// Removes the hard links a SegmentKeeper made ("swarmsim_kept_*") that no process holds any
+/// more: a process killed while deleting a participant leaves them, each with a whole segment
+/// of memory, and `fastdds shm clean` does not know them. The number of files removed.
+int remove_stale_kept_segments(const std::string& shm_dir = "/dev/shm");
+
 /// Keeps the names of `segments` in `shm_dir` across the deletion of the participant that owns
 /// them (see above): construct it just before the deletion, destroy it just after.
 class SegmentKeeper {
