@@ -1,10 +1,11 @@
 #include "swarm/idl/kept_segments.h"
 
+#include "swarm/idl/shared_memory_ports.h"
+
 #include <dirent.h>
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
-#include <sys/sysmacros.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -27,7 +28,7 @@ std::atomic<int> g_restored{0};
 
 std::string kept_name(const std::string& name) { return "swarmsim_kept_" + name; }
 
-// The files this process holds a flock() on, as "major:minor:inode" in /proc/locks's format.
+// The files this process holds a flock() on, as /proc/locks names them (proc_locks_file_id).
 std::set<std::string> own_flocked_files() {
   std::set<std::string> files;
   std::ifstream locks("/proc/locks");
@@ -46,13 +47,6 @@ std::set<std::string> own_flocked_files() {
   return files;
 }
 
-std::string lock_id(const struct stat& st) {
-  char id[64];
-  std::snprintf(id, sizeof id, "%02x:%02x:%llu", major(st.st_dev), minor(st.st_dev),
-                static_cast<unsigned long long>(st.st_ino));
-  return id;
-}
-
 }  // namespace
 
 std::vector<std::string> own_shared_memory_segments(const std::string& shm_dir) {
@@ -67,7 +61,7 @@ std::vector<std::string> own_shared_memory_segments(const std::string& shm_dir) 
     if (!std::regex_match(name, lock_file)) continue;
     struct stat st {};
     if (::stat((shm_dir + "/" + name).c_str(), &st) != 0) continue;
-    if (locked.count(lock_id(st))) segments.push_back(name.substr(0, name.size() - 3));
+    if (locked.count(proc_locks_file_id(st))) segments.push_back(name.substr(0, name.size() - 3));
   }
   ::closedir(dir);
   return segments;

@@ -45,16 +45,21 @@ inline int remove_shared_memory_port(int port) {
 /// Who reads port `port`: nobody ever (no lock file), a live process, or one that died.
 enum class PortReader { none, alive, dead };
 
+/// A file as /proc/locks names it, in lines like "3: FLOCK  ADVISORY  WRITE 2351 00:19:1234 0
+/// EOF": the kernel prints "%02x:%02x:%lu" (device major, minor, inode).
+inline std::string proc_locks_file_id(const struct stat& st) {
+  char id[64];
+  std::snprintf(id, sizeof id, "%02x:%02x:%llu", major(st.st_dev), minor(st.st_dev),
+                static_cast<unsigned long long>(st.st_ino));
+  return id;
+}
+
 /// Port `port`'s reader, read off /proc/locks: probing the lock by taking it could make a
 /// reader that starts at that moment fail to take it.
 inline PortReader port_reader(int port) {
   struct stat st {};
   if (::stat((shared_memory_port_file(port) + "_el").c_str(), &st) != 0) return PortReader::none;
-  // Lines like "3: FLOCK  ADVISORY  WRITE 2351 00:19:1234 0 EOF": the kernel prints the file
-  // as "%02x:%02x:%lu" (device major, minor, inode).
-  char file[64];
-  std::snprintf(file, sizeof file, " %02x:%02x:%llu ", major(st.st_dev), minor(st.st_dev),
-                static_cast<unsigned long long>(st.st_ino));
+  const std::string file = " " + proc_locks_file_id(st) + " ";
   std::ifstream locks("/proc/locks");
   std::string line;
   while (std::getline(locks, line)) {
