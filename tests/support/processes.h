@@ -162,6 +162,15 @@ class Processes {
   }
   nlohmann::json summary() const { return read_json(dir_ / run_ / "summary.json"); }
 
+  /// Runs `scenario` distributed (`swarm launch` on this test's domain, with `options`) into
+  /// `<dir>/launched`; that run directory. The launch must exit 0.
+  fs::path launch(const std::string& scenario, const std::string& options = "") const {
+    const fs::path out = dir_ / "launched";
+    REQUIRE(std::system((bin("swarm") + " launch " + scenario + " " + options + " --domain " +
+                         domain() + " --out " + out.string() + " >/dev/null 2>&1").c_str()) == 0);
+    return out;
+  }
+
   /// Runs `scenario` in process (`swarm run`) into `<dir>/in_process`; that run directory.
   fs::path run_in_process(const std::string& scenario) const {
     const fs::path out = dir_ / "in_process";

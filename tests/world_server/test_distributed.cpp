@@ -121,11 +121,9 @@ TEST_CASE("in-process and distributed runs of a 5-robot, 300-tick scenario give 
   const std::string sc = p.write("parity.yaml", small_scenario(5, 30.0,
                                                                "comm: {collisions: probabilistic}\n"));
   const fs::path in_process = p.run_in_process(sc);
-  const std::string launched = (p.dir() / "launched").string();
-  REQUIRE(std::system((bin("swarm") + " launch " + sc + " --domain " + p.domain() + " --out " +
-                       launched + " >/dev/null 2>&1").c_str()) == 0);
+  const fs::path launched = p.launch(sc);
   const auto a = read_json(in_process / "summary.json");
-  const auto b = read_json(fs::path(launched) / "summary.json");
+  const auto b = read_json(launched / "summary.json");
   REQUIRE(a["ticks"] == 300);
   REQUIRE(b["trajectory_hash"] == a["trajectory_hash"]);
   REQUIRE(b["missed_commands"] == 0);
@@ -138,24 +136,21 @@ TEST_CASE("in-process and distributed runs of a 5-robot, 300-tick scenario give 
     INFO(key);
     CHECK(b[key] == value);
   }
-  CHECK(slurp(fs::path(launched) / "timeseries.csv") == slurp(in_process / "timeseries.csv"));
+  CHECK(slurp(launched / "timeseries.csv") == slurp(in_process / "timeseries.csv"));
 }
 
 TEST_CASE("a 10-agent launch runs to the end and every process it started is gone afterwards",
           "[distributed]") {
   Processes p(32);
   const std::string sc = p.write("ten.yaml", small_scenario(10, 20.0));
-  const std::string out = (p.dir() / "launched").string();
-  const int rc = std::system((bin("swarm") + " launch " + sc + " --domain " + p.domain() + " --out " +
-                              out + " >/dev/null 2>&1").c_str());
-  REQUIRE(rc == 0);
-  const auto s = read_json(fs::path(out) / "summary.json");
+  const fs::path out = p.launch(sc);
+  const auto s = read_json(out / "summary.json");
   REQUIRE(s["ticks"] == 200);
   REQUIRE(s["robots"] == 10);
   REQUIRE(s["robots_lost"].empty());
-  for (int r = 0; r < 10; ++r) REQUIRE(fs::exists(fs::path(out) / "logs" / ("robot_agent_" + std::to_string(r) + ".log")));
-  REQUIRE(fs::exists(fs::path(out) / "logs" / "world_server.log"));
-  REQUIRE(fs::exists(fs::path(out) / "logs" / "comm_bridge.log"));
+  for (int r = 0; r < 10; ++r) REQUIRE(fs::exists(out / "logs" / ("robot_agent_" + std::to_string(r) + ".log")));
+  REQUIRE(fs::exists(out / "logs" / "world_server.log"));
+  REQUIRE(fs::exists(out / "logs" / "comm_bridge.log"));
   REQUIRE(processes_on_domain(p.domain()) == 0);
 }
 
@@ -164,12 +159,9 @@ TEST_CASE("a launch that starts agents three at a time, as others join, is the i
   Processes p(40);
   const std::string sc = p.write("stream.yaml", small_scenario(10, 20.0));
   const fs::path in_process = p.run_in_process(sc);
-  const std::string out = (p.dir() / "launched").string();
   // The launch starts agents 3 to 9 only once it reads joins in the world's status: if it did
   // not, the world would give up after its join timeout.
-  REQUIRE(std::system((bin("swarm") + " launch " + sc + " --joining 3 --join-timeout 30 --domain " +
-                       p.domain() + " --out " + out + " >/dev/null 2>&1").c_str()) == 0);
-  const auto s = read_json(fs::path(out) / "summary.json");
+  const auto s = read_json(p.launch(sc, "--joining 3 --join-timeout 30") / "summary.json");
   REQUIRE(s["robots"] == 10);
   REQUIRE(s["robots_lost"].empty());
   REQUIRE(s["missed_commands"] == 0);
