@@ -165,6 +165,8 @@ void SocialOdometryMemory::reset() {
   areas_ = {};
   last_visited_.reset();
   calls_.clear();
+  contacts_.clear();
+  step_ = 0;
   answer_turn_ = 0;
 }
 
@@ -228,16 +230,39 @@ AreaCrossings SocialOdometryMemory::observe_ground(GroundColour ground, const Ve
   return crossings;
 }
 
-int SocialOdometryMemory::receive(const std::vector<ReceivedMessage>& messages, RobotId self,
+SocialOdometryMemory::Contact& SocialOdometryMemory::perceive(RobotId id) {
+  auto it = std::lower_bound(contacts_.begin(), contacts_.end(), id,
+                             [](const Contact& c, RobotId v) { return c.id < v; });
+  if (it == contacts_.end() || it->id != id) it = contacts_.insert(it, Contact{id, step_, 0});
+  if (step_ - it->last_seen > static_cast<std::uint64_t>(encounter_gap_steps_)) {
+    it->aggregated = 0;  // unperceived for longer than the gap: a new encounter
+  }
+  it->last_seen = step_;
+  return *it;
+}
+
+int SocialOdometryMemory::receive(const std::vector<ReceivedMessage>& messages,
+                                  const std::vector<NeighbourReading>& neighbours, RobotId self,
                                   const Pose& pose_at_send, Aggregation mechanism, double beta,
                                   Rng& rng) {
+  ++step_;
+  // Encounters that ended (unperceived for longer than the gap) are dropped first.
+  const std::uint64_t gap = static_cast<std::uint64_t>(encounter_gap_steps_);
+  contacts_.erase(std::remove_if(contacts_.begin(), contacts_.end(),
+                                 [&](const Contact& c) { return step_ - c.last_seen > gap; }),
+                  contacts_.end());
+  for (const NeighbourReading& n : neighbours) perceive(n.id);
   calls_.clear();
   int answers = 0;
   SocialMessage m;
   for (const ReceivedMessage& r : messages) {
+    Contact& contact = perceive(r.sender);
     if (!decode_social_message(r.payload, m)) continue;
     if (m.needs != 0) calls_.push_back(Call{r.sender, m.needs, r.bearing_rad});
     if (!m.has_answer || m.target != static_cast<std::uint16_t>(self & 0xffffu)) continue;
+    const std::uint8_t bit = static_cast<std::uint8_t>(1u << index(m.area));
+    if (contact.aggregated & bit) continue;  // already aggregated in this encounter
+    contact.aggregated |= bit;
     const Vec2 p_robot = receive_area(m.shared, r.range_m, r.bearing_rad);
     const Belief received{to_odometric(pose_at_send, p_robot), m.confidence};
     set(m.area, aggregate(mechanism, belief(m.area), received, beta, rng));

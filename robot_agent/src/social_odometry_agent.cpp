@@ -21,6 +21,25 @@ std::vector<ParamSpec> SocialOdometryAgent::parameters() {
   return p;
 }
 
+std::vector<ParamSpec> SocialOdometryAgent::study1_parameters() {
+  std::vector<ParamSpec> p;
+  for (ParamSpec& n : parameters()) {
+    if (n.name == "tau_steps") {
+      n.default_value = kStudy1TauSteps;
+      n.meaning += "; calibrated for study 1 in docs/social_odometry.md";
+    }
+    p.push_back(std::move(n));
+    if (p.back().name == "communicate") {
+      p.push_back(integer_param("encounter_gap_steps", kDefaultEncounterGapSteps, 0, 1000000,
+                                "steps",
+                                "a neighbour's answer about an area is aggregated once per "
+                                "encounter, which ends after this many ticks unperceived "
+                                "(0: every answer)"));
+    }
+  }
+  return p;
+}
+
 std::vector<TelemetryValueSpec> SocialOdometryAgent::estimate_numbers() {
   constexpr double kFar = 1e7;  // m: beyond any arena
   std::vector<TelemetryValueSpec> v;
@@ -54,6 +73,12 @@ void SocialOdometryAgent::init(const ControllerContext& context, const nlohmann:
                                 "aggregation pi needs pi_source in [0, number of sources)");
   }
   communicate_ = params.at("communicate").get<bool>();
+  // Declared by study1_parameters() only: other users of the core aggregate every answer.
+  const int encounter_gap_steps =
+      params.contains("encounter_gap_steps") ? params.at("encounter_gap_steps").get<int>() : 0;
+  if (encounter_gap_steps < 0)
+    throw std::invalid_argument(prefix + "encounter_gap_steps must be >= 0");
+  memory_ = SocialOdometryMemory(encounter_gap_steps);
 
   const int tau_steps = params.at("tau_steps").get<int>();
   const double rho = params.at("rho").get<double>();
@@ -88,7 +113,8 @@ AreaCrossings SocialOdometryAgent::begin_step(const SensorFrame& frame) {
   // Messages of this frame were measured at the previous tick: use the pose from before this
   // frame's odometry.
   if (communicate_ && aggregation_ != Aggregation::kPerfectInformation) {
-    memory_.receive(frame.messages, context_.robot_id, odometry_.pose(), aggregation_, beta_, rng_);
+    memory_.receive(frame.messages, frame.neighbours, context_.robot_id, odometry_.pose(),
+                    aggregation_, beta_, rng_);
   }
   memory_.travel(odometry_.integrate(frame.odometry_left_m, frame.odometry_right_m));
   const AreaCrossings crossings = memory_.observe_ground(frame.ground, odometry_.position());

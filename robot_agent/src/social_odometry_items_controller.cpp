@@ -23,7 +23,7 @@ const char* SocialOdometryItemsController::state_name(State state) {
 }
 
 std::vector<ParamSpec> SocialOdometryItemsController::parameters() const {
-  std::vector<ParamSpec> p = SocialOdometryAgent::parameters();
+  std::vector<ParamSpec> p = SocialOdometryAgent::study1_parameters();
   p.push_back(number_param("p_grab", -1.0, -1.0, 1.0, "",
                            "P(grabbing) per step; negative: v dt / (2 items_spread_sigma_m)"));
   p.push_back(number_param("items_spread_sigma_m", 0.5, 0.001, 100.0, "m",

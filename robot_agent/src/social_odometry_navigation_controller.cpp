@@ -24,7 +24,7 @@ const char* SocialOdometryNavigationController::state_name(State state) {
 }
 
 std::vector<ParamSpec> SocialOdometryNavigationController::parameters() const {
-  return SocialOdometryAgent::parameters();
+  return SocialOdometryAgent::study1_parameters();
 }
 
 TelemetrySpec SocialOdometryNavigationController::telemetry_spec() const {

@@ -126,12 +126,12 @@ TEST_CASE("frame change through the handshake puts the area in the caller's odom
     std::vector<std::uint8_t> call, answer;
     j.compose(kNeedNest, false, oj, {}, 10, call);
     REQUIRE(call.size() == kCallBytes);
-    i.receive({delivered(9, pj, pi, call)}, 4, oi, Aggregation::kWeightedAverage, 10.0, rng);
+    i.receive({delivered(9, pj, pi, call)}, {}, 4, oi, Aggregation::kWeightedAverage, 10.0, rng);
     const auto [range_ij, bearing_ij] = sight(pi, pj);
     i.compose(0, false, oi, {NeighbourReading{9, range_ij, bearing_ij}}, 10, answer);
     REQUIRE(answer.size() == kAnswerBytes);
-    REQUIRE(j.receive({delivered(4, pi, pj, answer)}, 9, oj, Aggregation::kWeightedAverage, 10.0,
-                      rng) == 1);
+    REQUIRE(j.receive({delivered(4, pi, pj, answer)}, {}, 9, oj, Aggregation::kWeightedAverage,
+                      10.0, rng) == 1);
     REQUIRE(j.knows(Area::kNest));
     const Vec2 want = to_robot_frame(origin_j, nest_world);
     const Vec2 got = j.belief(Area::kNest).position;
@@ -294,7 +294,7 @@ TEST_CASE("an explorer shares all it knows, a travelling robot only its last vis
   const Pose me{0, 0, 0};
   std::vector<std::uint8_t> call, out;
   encode_social_message(call_for(kNeedNest), call);
-  mem.receive({ReceivedMessage{7, 0.5, 0.0, call}}, 3, me, Aggregation::kHardSwitch, 0, rng);
+  mem.receive({ReceivedMessage{7, 0.5, 0.0, call}}, {}, 3, me, Aggregation::kHardSwitch, 0, rng);
   mem.compose(0, false, me, {}, 10, out);
   CHECK(out.empty());  // asked for the nest, the source was visited last: nothing to say
   mem.compose(0, true, me, {}, 10, out);
@@ -316,7 +316,7 @@ TEST_CASE("answers alternate between areas and callers on successive ticks", "[s
   const std::vector<ReceivedMessage> calls = {{2, 0.5, 1.0, both}, {8, 0.6, -1.0, nest}};
   std::vector<std::pair<int, Area>> seen;
   for (int tick = 0; tick < 6; ++tick) {
-    mem.receive(calls, 3, Pose{}, Aggregation::kHardSwitch, 0, rng);
+    mem.receive(calls, {}, 3, Pose{}, Aggregation::kHardSwitch, 0, rng);
     mem.compose(0, true, Pose{}, {}, 10, out);
     SocialMessage m;
     REQUIRE(decode_social_message(out, m));
@@ -337,12 +337,201 @@ TEST_CASE("an answer meant for another robot is ignored", "[social][memory]") {
   m.confidence = 1.0;
   std::vector<std::uint8_t> bytes;
   encode_social_message(m, bytes);
-  CHECK(mem.receive({ReceivedMessage{1, 0.5, 0.0, bytes}}, 6, Pose{}, Aggregation::kWeightedAverage,
-                    0, rng) == 0);
+  CHECK(mem.receive({ReceivedMessage{1, 0.5, 0.0, bytes}}, {}, 6, Pose{},
+                    Aggregation::kWeightedAverage, 0, rng) == 0);
   CHECK_FALSE(mem.knows(Area::kNest));
-  CHECK(mem.receive({ReceivedMessage{1, 0.5, 0.0, bytes}}, 5, Pose{}, Aggregation::kWeightedAverage,
-                    0, rng) == 1);
+  CHECK(mem.receive({ReceivedMessage{1, 0.5, 0.0, bytes}}, {}, 5, Pose{},
+                    Aggregation::kWeightedAverage, 0, rng) == 1);
   CHECK(mem.knows(Area::kNest));
+}
+
+// ---- encounters ---------------------------------------------------------------------------
+
+namespace {
+
+/// Robot `sender`'s answer to robot `target` about `area`, read at range 0.5 m, bearing 0: the
+/// sender faces the receiver (alpha = -pi puts the area straight ahead of the receiver), so the
+/// area lies at (0.5 + dy, 0) in the receiver's frame.
+ReceivedMessage answer_from(RobotId sender, RobotId target, Area area, double dy, double c) {
+  SocialMessage m;
+  m.has_answer = true;
+  m.area = area;
+  m.target = static_cast<std::uint16_t>(target);
+  m.shared = SharedArea{dy, -kPi};
+  m.confidence = c;
+  ReceivedMessage r{sender, 0.5, 0.0, {}};
+  encode_social_message(m, r.payload);
+  return r;
+}
+
+/// The range-and-bearing reading of robot `id` 0.5 m ahead.
+NeighbourReading seen(RobotId id) { return NeighbourReading{id, 0.5, 0.0}; }
+
+}  // namespace
+
+TEST_CASE("a neighbour's answer about an area is aggregated once per encounter",
+          "[social][encounter]") {
+  // Own nest (0, 0) with d = 4 m (c = 1/4); the neighbour answers (2, 0) with c = 1/4. Weighted
+  // average: ((0, 0) / 4 + (2, 0) / 4) / (1/2) = (1, 0), c = 1/4. Repeats of the same answer
+  // during the encounter change nothing.
+  SocialOdometryMemory mem;  // gap: 10 ticks
+  mem.store(Area::kNest, Vec2(0, 0));
+  mem.travel(4.0);
+  Rng rng(1);
+  const ReceivedMessage a = answer_from(7, 3, Area::kNest, 1.5, 0.25);
+  CHECK(mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 1);
+  CHECK(mem.belief(Area::kNest).position.x() == Approx(1.0).margin(1e-3));
+  CHECK(mem.belief(Area::kNest).confidence == Approx(0.25).epsilon(1e-4));
+  for (int tick = 0; tick < 30; ++tick) {
+    CHECK(mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 0);
+  }
+  CHECK(mem.belief(Area::kNest).position.x() == Approx(1.0).margin(1e-3));
+  // The same neighbour's answer about the other area is a first one: aggregated.
+  const ReceivedMessage b = answer_from(7, 3, Area::kSource, 4.5, 0.5);
+  CHECK(mem.receive({b}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 1);
+  CHECK(mem.belief(Area::kSource).position.x() == Approx(5.0).margin(1e-3));
+  // Another neighbour is another encounter.
+  CHECK(mem.receive({answer_from(8, 3, Area::kNest, 1.5, 0.25)}, {seen(7), seen(8)}, 3, Pose{},
+                    Aggregation::kWeightedAverage, 0, rng) == 1);
+  // (1, 0) and (2, 0), both c = 1/4: (1.5, 0).
+  CHECK(mem.belief(Area::kNest).position.x() == Approx(1.5).margin(1e-3));
+}
+
+TEST_CASE("an encounter ends after the gap without perceiving the neighbour",
+          "[social][encounter]") {
+  Rng rng(1);
+  const ReceivedMessage a = answer_from(7, 3, Area::kNest, 1.5, 0.25);
+  auto memory_with_nest = [](int gap) {
+    SocialOdometryMemory mem(gap);
+    mem.store(Area::kNest, Vec2(0, 0));
+    mem.travel(4.0);
+    return mem;
+  };
+  SECTION("seen without messages in between: one encounter") {
+    SocialOdometryMemory mem = memory_with_nest(10);
+    CHECK(mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 1);
+    for (int tick = 0; tick < 50; ++tick) {
+      mem.receive({}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng);
+    }
+    CHECK(mem.receive({a}, {}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 0);
+  }
+  SECTION("9 ticks unperceived: the same encounter; 10: a new one") {
+    for (const int unseen : {9, 10}) {
+      SocialOdometryMemory mem = memory_with_nest(10);
+      CHECK(mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 1);
+      for (int tick = 0; tick < unseen; ++tick) {
+        mem.receive({}, {}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng);
+      }
+      // The answer again: (1, 0) and (2, 0) at c = 1/4 average to (1.5, 0).
+      const int got = mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng);
+      CHECK(got == (unseen >= 10 ? 1 : 0));
+      CHECK(mem.belief(Area::kNest).position.x() == Approx(unseen >= 10 ? 1.5 : 1.0).margin(1e-3));
+    }
+  }
+  SECTION("gap 0: every answer is aggregated") {
+    SocialOdometryMemory mem = memory_with_nest(0);
+    // x after k answers: x_k = (x_{k-1} + 2) / 2 = 2 - 2^(1 - k)... starting from 0: 1, 1.5, 1.75.
+    for (int k = 0; k < 3; ++k) {
+      CHECK(mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 1);
+    }
+    CHECK(mem.belief(Area::kNest).position.x() == Approx(1.75).margin(1e-3));
+  }
+  SECTION("reset forgets encounters") {
+    SocialOdometryMemory mem = memory_with_nest(10);
+    CHECK(mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 1);
+    mem.reset();
+    CHECK(mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 1);
+    CHECK(mem.belief(Area::kNest).position.x() == Approx(2.0).margin(1e-3));  // adopted
+  }
+}
+
+TEST_CASE("random switch flips one coin per encounter, not one per repeated answer",
+          "[social][encounter]") {
+  // Own source (0, 0) at d = 1 m (c = 1), received (2, 0) at d = 3 m (c = 1/3): p = 1/4 per
+  // encounter. Repeated over a 20-tick encounter one coin per tick would adopt with
+  // 1 - (3/4)^20 = 0.997.
+  Rng rng(stream_seed(9, 0, RandomPurpose::kController));
+  const int n = 4000;
+  int adopted = 0;
+  for (int k = 0; k < n; ++k) {
+    SocialOdometryMemory mem;
+    mem.store(Area::kSource, Vec2(0, 0));
+    mem.travel(1.0);
+    const ReceivedMessage a = answer_from(7, 3, Area::kSource, 1.5, 1.0 / 3.0);
+    for (int tick = 0; tick < 20; ++tick) {
+      mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kRandomSwitch, 0, rng);
+    }
+    adopted += mem.belief(Area::kSource).position.x() > 1.0;
+  }
+  // Standard deviation of the frequency sqrt(p (1 - p) / n) = 0.0068: 5 sigma bound.
+  CHECK(static_cast<double>(adopted) / n == Approx(0.25).margin(0.035));
+}
+
+TEST_CASE("an answer is placed with the pose the robot had when it was measured",
+          "[social][frame]") {
+  // Tick 0: the robot is at odometric (0, 0, 0). Its neighbour 5, 1 m straight ahead and facing
+  // the same way, answers about the nest 2 m ahead of itself: gamma^i = pi (the caller is behind
+  // it), phi^i = 0, alpha = -pi; the receiver computes phi^j = 0 + (-pi) - pi = 0 and the nest at
+  // (1 + 2, 0) = (3, 0) of its frame at tick 0. The message arrives in the frame of tick 1, after
+  // the robot has turned (left 0.02 m, right 0.04 m of wheel travel): the nest must stay at
+  // odometric (3, 0); placing it with the pose of tick 1 would put it 0.43 m away.
+  SocialOdometryNavigationController c;
+  c.init(context_with(c.default_params(), 2));
+  SensorFrame f0;
+  f0.tick = 0;
+  c.step(f0);
+  SensorFrame f1;
+  f1.tick = 1;
+  f1.odometry_left_m = 0.02;
+  f1.odometry_right_m = 0.04;
+  SocialMessage m;
+  m.has_answer = true;
+  m.area = Area::kNest;
+  m.target = 2;
+  m.shared = share_area(Vec2(2.0, 0.0), kPi);
+  CHECK(m.shared.alpha_rad == Approx(-kPi).margin(1e-12));
+  m.confidence = 0.25;
+  ReceivedMessage r{5, 1.0, 0.0, {}};
+  encode_social_message(m, r.payload);
+  f1.messages = {r};
+  f1.neighbours = {NeighbourReading{5, 1.0, -0.14}};
+  c.step(f1);
+  const Belief nest = c.agent().memory().belief(Area::kNest);
+  REQUIRE(nest.known());
+  CHECK(nest.position.x() == Approx(3.0).margin(1e-3));
+  CHECK(nest.position.y() == Approx(0.0).margin(1e-3));
+  const Vec2 with_new_pose = to_odometric(c.agent().pose(), Vec2(3.0, 0.0));
+  CHECK((with_new_pose - nest.position).norm() > 0.4);
+}
+
+TEST_CASE("the confidence in a message is quantised on a log scale of the distance",
+          "[social][message]") {
+  // d = 5 m: q = round(4096 log2(5 / 0.01)) = round(36723.8) = 36724 = 0x8f74, little-endian in
+  // bytes 7-8; decoded d = 0.01 * 2^(36724 / 4096) = 5.000125 m. d = 8 m: q = 39501,
+  // d = 7.99968 m. The ratio of the two confidences, which weighs WA and RS, keeps 5 digits.
+  SocialMessage m;
+  m.has_answer = true;
+  m.shared = SharedArea{1.0, 0.0};
+  std::vector<std::uint8_t> bytes;
+  SocialMessage back;
+  m.confidence = 1.0 / 5.0;
+  encode_social_message(m, bytes);
+  CHECK(bytes[7] == 0x74);
+  CHECK(bytes[8] == 0x8f);
+  REQUIRE(decode_social_message(bytes, back));
+  CHECK(1.0 / back.confidence == Approx(5.000125).epsilon(1e-6));
+  const double c5 = back.confidence;
+  m.confidence = 1.0 / 8.0;
+  encode_social_message(m, bytes);
+  CHECK(bytes[7] + 256 * bytes[8] == 39501);
+  REQUIRE(decode_social_message(bytes, back));
+  CHECK(1.0 / back.confidence == Approx(7.99968).epsilon(1e-6));
+  CHECK(c5 / back.confidence == Approx(8.0 / 5.0).epsilon(1e-4));
+  // Beyond 655 m the distance saturates (q = 65535), but stays a known estimate.
+  m.confidence = 1.0 / 5000.0;
+  encode_social_message(m, bytes);
+  REQUIRE(decode_social_message(bytes, back));
+  CHECK(1.0 / back.confidence == Approx(655.249).epsilon(1e-5));
 }
 
 // ---- controllers ----------------------------------------------------------------------------

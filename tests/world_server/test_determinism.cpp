@@ -59,7 +59,7 @@ TEST_CASE("a short noisy run has the pinned trajectory hash", "[determinism][pin
   const nlohmann::json s = run_in_process(sc, RunOptions{});
   CHECK(s["items_grabbed"][0].get<int>() >= 0);
   CHECK(s["messages_delivered"].get<int>() > 0);
-  CHECK(s["trajectory_hash"] == "dd48e62e988c8f7b");
+  CHECK(s["trajectory_hash"] == "070f997fef66401c");
 }
 
 TEST_CASE("the portable normal sampler gives the same numbers everywhere", "[determinism][pinned]") {

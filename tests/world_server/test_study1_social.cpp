@@ -111,9 +111,10 @@ TEST_CASE("through the world and comm model a caller receives the area's true po
       world.sense(0, fi);
       world.sense(1, fj);
       const Pose before_j = odo_j.pose();
-      received = mem_j.receive(deliveries.inbox[1], 1, before_j, Aggregation::kWeightedAverage,
-                               10.0, rng) > 0;
-      mem_i.receive(deliveries.inbox[0], 0, odo_i.pose(), Aggregation::kWeightedAverage, 10.0, rng);
+      received = mem_j.receive(deliveries.inbox[1], fj.neighbours, 1, before_j,
+                               Aggregation::kWeightedAverage, 10.0, rng) > 0;
+      mem_i.receive(deliveries.inbox[0], fi.neighbours, 0, odo_i.pose(),
+                    Aggregation::kWeightedAverage, 10.0, rng);
       odo_i.integrate(fi.odometry_left_m, fi.odometry_right_m);
       odo_j.integrate(fj.odometry_left_m, fj.odometry_right_m);
       if (received) {
@@ -139,6 +140,46 @@ TEST_CASE("through the world and comm model a caller receives the area's true po
       world.step();
     }
     REQUIRE(received);
+  }
+}
+
+TEST_CASE("through the world and comm model a neighbour's answer is aggregated once per encounter",
+          "[study1][encounter]") {
+  // Robot 0 knows the nest and answers; robot 1, 0.4 m away, asks for it every tick. Both stand
+  // still for 4 s: one encounter, one aggregation with the default gap (10 ticks); with gap 0
+  // every answer that arrives is aggregated (one per tick once the handshake runs).
+  for (const int gap : {kDefaultEncounterGapSteps, 0}) {
+    INFO("gap " << gap);
+    World world(placed({{0, 0, 0}, {0.4, 0, kPi}}));
+    const Scenario& sc = world.scenario();
+    SocialOdometryMemory mem_i(gap), mem_j(gap);
+    mem_i.store(Area::kNest, Vec2(0.2, 0.3));
+    Rng rng(1);
+    Deliveries deliveries;
+    deliveries.inbox.resize(2);
+    int aggregated = 0;
+    for (Tick t = 0; t < 40; ++t) {
+      SensorFrame fi, fj;
+      world.sense(0, fi);
+      world.sense(1, fj);
+      aggregated += mem_j.receive(deliveries.inbox[1], fj.neighbours, 1, Pose{},
+                                  Aggregation::kWeightedAverage, 10.0, rng);
+      mem_i.receive(deliveries.inbox[0], fi.neighbours, 0, Pose{}, Aggregation::kWeightedAverage,
+                    10.0, rng);
+      std::vector<ActuatorCommand> cmds(2);
+      mem_i.compose(0, false, Pose{}, fi.neighbours, sc.robots.spec.payload_bytes, cmds[0].message);
+      mem_j.compose(kNeedNest, false, Pose{}, fj.neighbours, sc.robots.spec.payload_bytes,
+                    cmds[1].message);
+      for (auto& c : cmds) c.broadcast = !c.message.empty();
+      const std::vector<const ActuatorCommand*> ptrs = {&cmds[0], &cmds[1]};
+      deliveries =
+          route_messages(sc.comm, world.comm_robots(ptrs), world.occluding_walls(), sc.seed, t);
+      world.apply(ptrs);
+      world.step();
+    }
+    // The call of tick 0 arrives at 1, the answer of tick 1 at 2: answers reach j from tick 2.
+    CHECK(aggregated == (gap == 0 ? 38 : 1));
+    REQUIRE(mem_j.knows(Area::kNest));
   }
 }
 

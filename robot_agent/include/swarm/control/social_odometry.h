@@ -21,6 +21,12 @@
 //              (q = 0: maximal confidence; q = 65535: d = 655 m)
 // One answer per message: a robot with several callers or areas to answer cycles through the
 // (caller, area) pairs on successive ticks, callers by id, nest before source.
+//
+// Encounters (docs/social_odometry.md): a robot aggregates a given neighbour's answer about a
+// given area once per encounter. An encounter with robot i lasts from the first tick i is
+// perceived (range-and-bearing reading or message) until i has gone unperceived for
+// `encounter_gap_steps` ticks in a row; answers of i about an area already aggregated in the
+// encounter are ignored. With encounter_gap_steps = 0 every answer is aggregated.
 
 #include <array>
 #include <cstdint>
@@ -123,11 +129,18 @@ struct AreaCrossings {
   std::array<bool, 2> exited{{false, false}};   ///< the robot left the area this step
 };
 
+/// Default of SocialOdometryMemory's encounter gap: 10 ticks (1 s at 10 Hz).
+constexpr int kDefaultEncounterGapSteps = 10;
+
 /// A robot's social odometry memory: one nest and one source estimate in its odometric frame,
 /// confidence from travelled distance, entry/exit averaging, and the handshake.
 class SocialOdometryMemory {
  public:
-  /// Forgets everything (estimates, last visited area, pending calls).
+  /// An encounter ends once its neighbour has gone unperceived for `encounter_gap_steps` ticks
+  /// in a row (>= 0; 0: every answer is aggregated).
+  explicit SocialOdometryMemory(int encounter_gap_steps = kDefaultEncounterGapSteps)
+      : encounter_gap_steps_(encounter_gap_steps < 0 ? 0 : encounter_gap_steps) {}
+  /// Forgets everything (estimates, last visited area, pending calls, encounters).
   void reset();
 
   /// Estimate of `area`, odometric frame; confidence 0 when unknown.
@@ -153,12 +166,15 @@ class SocialOdometryMemory {
   /// stores the mean of entry and exit points (maximal confidence) and marks it visited.
   AreaCrossings observe_ground(GroundColour ground, const Vec2& position);
 
-  /// Reads one frame's messages. Calls are kept for compose(). Answers addressed to `self` are
-  /// changed to the odometric frame with `pose_at_send` (this robot's odometric pose when the
-  /// messages were measured, i.e. at the previous tick) and aggregated with `mechanism`.
-  /// Returns the number of answers aggregated.
-  int receive(const std::vector<ReceivedMessage>& messages, RobotId self, const Pose& pose_at_send,
-              Aggregation mechanism, double beta, Rng& rng);
+  /// Reads one frame: `neighbours` (this tick's range-and-bearing readings) and the senders of
+  /// `messages` (delivered during the previous tick) keep their encounters going. Calls are kept
+  /// for compose(). Answers addressed to `self` are changed to the odometric frame with
+  /// `pose_at_send` (this robot's odometric pose when the messages were measured, i.e. at the
+  /// previous tick) and aggregated with `mechanism`, each sender's answer about an area once per
+  /// encounter. Returns the number of answers aggregated. Call once per tick.
+  int receive(const std::vector<ReceivedMessage>& messages,
+              const std::vector<NeighbourReading>& neighbours, RobotId self,
+              const Pose& pose_at_send, Aggregation mechanism, double beta, Rng& rng);
   /// The message to broadcast: the call `needs` (kNeed* bits) and, when a caller heard by the
   /// last receive() needs an area this robot may share, one answer. Shared areas: every known
   /// one when `share_all` (exploring), else only the last visited one. The caller's bearing is
@@ -182,12 +198,21 @@ class SocialOdometryMemory {
     std::uint8_t needs;
     double bearing_rad;
   };
+  struct Contact {  // a neighbour met in the current encounter
+    RobotId id;
+    std::uint64_t last_seen;  // step_ when last perceived
+    std::uint8_t aggregated;  // bit per Area: its answer was aggregated in this encounter
+  };
   static std::size_t index(Area area) { return static_cast<std::size_t>(area); }
   void update_area(Area area, bool on_area, const Vec2& position, AreaCrossings& crossings);
+  Contact& perceive(RobotId id);
 
+  int encounter_gap_steps_;
   std::array<AreaState, 2> areas_{};
   std::optional<Area> last_visited_;
   std::vector<Call> calls_;
+  std::vector<Contact> contacts_;  // sorted by id
+  std::uint64_t step_ = 0;         // receive() calls since reset()
   std::uint32_t answer_turn_ = 0;
 };
 

@@ -15,6 +15,9 @@
 
 namespace swarm {
 
+/// Default random-walk period of the study-1 controllers, steps (15 s at 10 Hz).
+constexpr int kStudy1TauSteps = 150;
+
 /// Shared core of the social odometry controllers (one per robot; not a Controller itself).
 ///
 /// Parameters (`controller.params`, both controllers):
@@ -22,8 +25,13 @@ namespace swarm {
 /// - beta (double, 10.0): Fermi beta, m (confidences are in 1/m); the study does not give it.
 /// - pi_source (int, 0): with "pi", index (scenario order) of the source the robots know.
 /// - communicate (bool, true): run the handshake; false: robots learn areas only by sensing.
-/// - tau_steps (int, 10), rho (double, 0.0): random walk of the explore state (spec 2; the
-///   e-puck renews its direction every 5 tau steps).
+/// - encounter_gap_steps (int, 10; declared by study1_parameters() only, absent: 0): a
+///   neighbour's answer about an area is aggregated once per encounter, which ends once the
+///   neighbour has gone unperceived for this many ticks in a row (0: every answer is
+///   aggregated; docs/social_odometry.md).
+/// - tau_steps (int, 10; study 1: 150), rho (double, 0.0): random walk of the explore state
+///   (spec 2; the e-puck renews its direction every 5 tau steps); 150 is calibrated against
+///   study 1's timing (docs/social_odometry.md).
 /// - weight_goal, weight_long_range, weight_short_range (double, 1, 1, 3): w_g, w_l, w_s.
 /// - avoidance_range_m (double, 1.0): D_M of long-range avoidance, m.
 /// - base_speed_mps (double, -1.0): omega_b, m/s; negative means the robot's max speed.
@@ -32,6 +40,8 @@ class SocialOdometryAgent {
  public:
   /// The shared parameters above, with their ranges.
   static std::vector<ParamSpec> parameters();
+  /// parameters() with study 1's defaults: tau_steps 150, and encounter_gap_steps (10).
+  static std::vector<ParamSpec> study1_parameters();
   /// Telemetry numbers both controllers report: nest_x_m, nest_y_m, nest_confidence,
   /// source_x_m, source_y_m, source_confidence (odometric frame; confidence 0 = unknown).
   static std::vector<TelemetryValueSpec> estimate_numbers();

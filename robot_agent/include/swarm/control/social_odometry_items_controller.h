@@ -32,7 +32,8 @@ namespace swarm {
 ///   grab_item and leave_home ask for the source, go_home for the nest, sharing only the last
 ///   visited area (the source counts as visited when an item is grabbed there).
 ///
-/// Parameters: those of SocialOdometryAgent, plus
+/// Parameters: SocialOdometryAgent::study1_parameters() (encounter_gap_steps = 10,
+/// tau_steps = 150), plus
 /// - p_grab (double, -1.0): P(grabbing) per step; negative means v dt / d with v the base
 ///   speed and d = 2 items_spread_sigma_m (spec 3.4).
 /// - items_spread_sigma_m (double, 0.5): standard deviation of the items' spread, m.

@@ -28,9 +28,9 @@ namespace swarm {
 ///   leave_home ask for the source, go_home and leave_source for the nest, sharing only the
 ///   last visited area. With "pi" nothing is broadcast.
 ///
-/// Parameters: those of SocialOdometryAgent (aggregation, beta, pi_source, communicate,
-/// tau_steps, rho, weight_goal, weight_long_range, weight_short_range, avoidance_range_m,
-/// base_speed_mps, arrival_radius_m).
+/// Parameters: SocialOdometryAgent::study1_parameters() (aggregation, beta, pi_source,
+/// communicate, encounter_gap_steps = 10, tau_steps = 150, rho, weight_goal, weight_long_range,
+/// weight_short_range, avoidance_range_m, base_speed_mps, arrival_radius_m).
 class SocialOdometryNavigationController : public Controller {
  public:
   /// Scenario name of this controller.
