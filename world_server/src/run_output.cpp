@@ -81,13 +81,21 @@ RunRecorder::RunRecorder(const Scenario& scenario, std::string out_dir, bool rec
     recording_ << "tick,time_s,robot,x_m,y_m,theta_rad,state,carrying\n";
     recording_items_ = open_out(out_dir_ + "/recording_items.csv");
     recording_items_ << "tick,item,source,x_m,y_m,carried\n";
+    recording_messages_ = open_out(out_dir_ + "/recording_messages.csv");
+    recording_messages_ << "tick,receiver,senders\n";
+    if (!telemetry_spec_.numbers.empty()) {
+      recording_telemetry_ = open_out(out_dir_ + "/recording_telemetry.csv");
+      recording_telemetry_ << "tick,robot";
+      for (const TelemetryValueSpec& v : telemetry_spec_.numbers) recording_telemetry_ << ',' << v.name;
+      recording_telemetry_ << '\n';
+    }
   }
 }
 
 RunRecorder::~RunRecorder() = default;
 
 void RunRecorder::observe(const World& world, const CommStats& comm,
-                          const std::vector<Telemetry>& telemetry) {
+                          const std::vector<Telemetry>& telemetry, const Deliveries* deliveries) {
   const std::vector<Pose>& poses = world.poses();
   hash_.add(poses);
   // Telemetry of the last control step goes with the poses that step sensed.
@@ -121,6 +129,32 @@ void RunRecorder::observe(const World& world, const CommStats& comm,
                     static_cast<unsigned long long>(t), static_cast<unsigned long long>(it.id),
                     it.source, it.position.x(), it.position.y(), it.carried ? 1 : 0);
       recording_items_ << line;
+    }
+  }
+  if (recording_messages_.is_open() && deliveries) {
+    const Tick t = world.tick();
+    for (std::size_t r = 0; r < deliveries->inbox.size(); ++r) {
+      if (deliveries->inbox[r].empty()) continue;
+      recording_messages_ << t << ',' << r << ',';
+      const char* sep = "";
+      for (const ReceivedMessage& m : deliveries->inbox[r]) {
+        recording_messages_ << sep << m.sender;
+        sep = ";";
+      }
+      recording_messages_ << '\n';
+    }
+  }
+  if (recording_telemetry_.is_open()) {
+    const Tick t = world.tick();
+    for (std::size_t r = 0; r < telemetry.size(); ++r) {
+      recording_telemetry_ << t << ',' << r;
+      for (std::size_t k = 0; k < telemetry_spec_.numbers.size(); ++k) {
+        char cell[32];
+        std::snprintf(cell, sizeof cell, ",%.6g",
+                      k < telemetry[r].numbers.size() ? telemetry[r].numbers[k] : 0.0);
+        recording_telemetry_ << cell;
+      }
+      recording_telemetry_ << '\n';
     }
   }
   last_poses_ = poses;
@@ -169,6 +203,8 @@ nlohmann::json RunRecorder::finish(double wall_time_s, const std::vector<Telemet
     timeseries_.close();
     recording_.close();
     recording_items_.close();
+    recording_messages_.close();
+    recording_telemetry_.close();
     std::ofstream f = open_out(out_dir_ + "/summary.json");
     f << s.dump(2) << "\n";
   }

@@ -53,7 +53,7 @@ void TickLoop::run(TickDriver& driver) {
     }
     next_.inbox.resize(n);
     std::swap(deliveries_, next_);
-    recorder_.observe(world_, deliveries_.stats, driver.telemetry());
+    recorder_.observe(world_, deliveries_.stats, driver.telemetry(), &deliveries_);
     driver.after_tick(t);
   }
 }

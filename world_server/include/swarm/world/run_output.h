@@ -1,7 +1,8 @@
 #pragma once
 // The run directory every run writes, in-process or distributed: scenario.resolved.yaml,
 // summary.json, timeseries.csv (one row per simulated second), the measures' files and,
-// optionally, recording.csv and recording_items.csv.
+// optionally, recording.csv, recording_items.csv, recording_messages.csv and
+// recording_telemetry.csv.
 
 #include <cstdint>
 #include <fstream>
@@ -40,12 +41,15 @@ struct RunFaults {
 
 /// Writes the run directory of a run, in process or distributed: scenario.resolved.yaml,
 /// summary.json, timeseries.csv (time_s, tick, then each measure's columns, one row per
-/// simulated second), the measures' own files and, when recording, recording.csv and
-/// recording_items.csv. The measures are the general ones and the scenario's `measures`.
+/// simulated second), the measures' own files and, when recording, recording.csv,
+/// recording_items.csv, recording_messages.csv (`tick,receiver,senders`: the messages delivered
+/// into the frames of `tick`, senders `;`-separated) and, when the controller declares numbers,
+/// recording_telemetry.csv (`tick,robot,` then each declared number). The measures are the
+/// general ones and the scenario's `measures`.
 class RunRecorder {
  public:
-  /// `out_dir` empty: nothing is written, metrics are still kept. `record`: write recording.csv
-  /// and recording_items.csv.
+  /// `out_dir` empty: nothing is written, metrics are still kept. `record`: write the
+  /// recording_*.csv files too.
   RunRecorder(const Scenario& scenario, std::string out_dir, bool record);
   ~RunRecorder();
   RunRecorder(const RunRecorder&) = delete;
@@ -53,8 +57,11 @@ class RunRecorder {
   /// Observes the world at its current tick (call once at tick 0 and after every step), with
   /// the comm statistics of the tick just routed and each robot's controller telemetry.
   /// Telemetry comes from the controllers' last step, which sensed the poses of the previous
-  /// observation: measures map estimates to the world with those poses.
-  void observe(const World& world, const CommStats& comm, const std::vector<Telemetry>& telemetry);
+  /// observation: measures map estimates to the world with those poses. `deliveries`: the
+  /// messages routed during the tick just stepped, which the robots receive in this tick's
+  /// frames (recorded when recording; nullptr: none).
+  void observe(const World& world, const CommStats& comm, const std::vector<Telemetry>& telemetry,
+               const Deliveries* deliveries = nullptr);
   /// Builds summary.json (run fields, every measure's fields, the final states, `faults`, then
   /// `extra`), writes it and closes every file.
   nlohmann::json finish(double wall_time_s, const std::vector<Telemetry>& telemetry,
@@ -75,6 +82,8 @@ class RunRecorder {
   std::ofstream timeseries_;
   std::ofstream recording_;
   std::ofstream recording_items_;
+  std::ofstream recording_messages_;
+  std::ofstream recording_telemetry_;
   TrajectoryHash hash_;
   std::vector<Pose> last_poses_;
   Tick ticks_seen_ = 0;
