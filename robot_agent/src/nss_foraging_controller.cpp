@@ -141,6 +141,74 @@ Vec2 NssForagingController::blobs_mean(const SensorFrame& frame) const {
   return sum / static_cast<double>(frame.blobs.size());
 }
 
+SourceAnswerSort sort_source_answers(const SensorFrame& frame, bool use_answers,
+                                     bool is_committed, const Belief& own,
+                                     const Pose& pose_at_send, double same_source_radius_m,
+                                     double p_recruit, double p_inhibit, Rng& rng,
+                                     std::vector<ReceivedMessage>& out) {
+  SourceAnswerSort result;
+  const bool in_nest = frame.ground == GroundColour::kBlack;
+  const auto self = static_cast<std::uint16_t>(frame.robot_id & 0xffffu);
+  int candidate = -1;  // uncommitted in the nest: the first source answer (index in out)
+  bool other_source = false;
+  std::vector<std::uint8_t> call;
+  SocialMessage m;
+  for (const ReceivedMessage& r : frame.messages) {
+    if (!decode_social_message(r.payload, m) || !m.has_answer || m.area != Area::kSource ||
+        m.target != self) {
+      out.push_back(r);
+      continue;
+    }
+    bool use = false;
+    if (use_answers) {
+      if (!is_committed) {
+        if (in_nest && candidate < 0) {
+          candidate = static_cast<int>(out.size());
+          out.push_back(r);  // kept only if the recruitment draw succeeds
+          continue;
+        }
+      } else {
+        const Vec2 p = to_odometric(pose_at_send, receive_area(m.shared, r.range_m, r.bearing_rad));
+        if ((p - own.position).norm() <= same_source_radius_m) {
+          use = true;
+        } else if (in_nest) {
+          other_source = true;
+        }
+      }
+    }
+    if (use) {
+      out.push_back(r);
+    } else if (m.needs != 0) {  // keep the call, drop the answer
+      SocialMessage only_call;
+      only_call.needs = m.needs;
+      encode_social_message(only_call, call);
+      out.push_back(r);
+      out.back().payload = call;
+    }
+  }
+  if (candidate >= 0) {
+    result.recruitment_draw = true;
+    if (uniform01(rng) < p_recruit) {
+      result.recruited = true;
+    } else {
+      ReceivedMessage& r = out[static_cast<std::size_t>(candidate)];
+      decode_social_message(r.payload, m);
+      SocialMessage only_call;
+      only_call.needs = m.needs;
+      if (m.needs != 0) {
+        encode_social_message(only_call, r.payload);
+      } else {
+        r.payload.clear();  // not a social message any more: ignored
+      }
+    }
+  }
+  if (other_source) {
+    result.inhibition_draw = true;
+    result.inhibited = uniform01(rng) < p_inhibit;
+  }
+  return result;
+}
+
 void NssForagingController::sort_messages(const SensorFrame& frame) {
   // Every field but the messages is the frame's; source answers are sorted (header comment, 1).
   sorted_.robot_id = frame.robot_id;
@@ -158,69 +226,16 @@ void NssForagingController::sort_messages(const SensorFrame& frame) {
   inhibited_ = false;
   if (force_ == Force::kCommittedPerfect) return;  // the oracle; no messages are read
 
-  const bool in_nest = frame.ground == GroundColour::kBlack;
-  const bool is_committed = committed();
-  const Belief own = agent_.memory().belief(Area::kSource);
   // Messages were measured at the previous tick: the pose before this frame's odometry.
-  const Pose& pose_at_send = agent_.pose();
-  const auto self = static_cast<std::uint16_t>(frame.robot_id & 0xffffu);
-  int candidate = -1;  // uncommitted in the nest: the first source answer (index in sorted_)
-  bool other_source = false;
-  std::vector<std::uint8_t> call;
-  SocialMessage m;
-  for (const ReceivedMessage& r : frame.messages) {
-    if (!decode_social_message(r.payload, m) || !m.has_answer || m.area != Area::kSource ||
-        m.target != self) {
-      sorted_.messages.push_back(r);
-      continue;
-    }
-    bool use = false;
-    if (force_ == Force::kNone) {
-      if (!is_committed) {
-        if (in_nest && candidate < 0) {
-          candidate = static_cast<int>(sorted_.messages.size());
-          sorted_.messages.push_back(r);  // kept only if the recruitment draw succeeds
-          continue;
-        }
-      } else {
-        const Vec2 p = to_odometric(pose_at_send, receive_area(m.shared, r.range_m, r.bearing_rad));
-        if ((p - own.position).norm() <= same_source_radius_m_) {
-          use = true;
-        } else if (in_nest) {
-          other_source = true;
-        }
-      }
-    }
-    if (use) {
-      sorted_.messages.push_back(r);
-    } else if (m.needs != 0) {  // keep the call, drop the answer
-      SocialMessage only_call;
-      only_call.needs = m.needs;
-      encode_social_message(only_call, call);
-      sorted_.messages.push_back(r);
-      sorted_.messages.back().payload = call;
-    }
-  }
-  if (candidate >= 0) {
-    ++recruitment_draws_;
-    if (!draw(p_recruit_)) {
-      ReceivedMessage& r = sorted_.messages[static_cast<std::size_t>(candidate)];
-      decode_social_message(r.payload, m);
-      SocialMessage only_call;
-      only_call.needs = m.needs;
-      if (m.needs != 0) {
-        encode_social_message(only_call, r.payload);
-      } else {
-        r.payload.clear();  // not a social message any more: ignored
-      }
-    }
-  }
-  if (other_source) {
-    ++inhibition_draws_;
-    if (draw(p_inhibit_)) {
-      ++inhibitions_;
-      inhibited_ = true;
-    }
+  const SourceAnswerSort s = sort_source_answers(
+      frame, force_ == Force::kNone, committed(), agent_.memory().belief(Area::kSource),
+      agent_.pose(), same_source_radius_m_, p_recruit_, p_inhibit_, agent_.rng(),
+      sorted_.messages);
+  if (s.recruitment_draw) ++recruitment_draws_;
+  if (s.inhibition_draw) ++inhibition_draws_;
+  if (s.inhibited) {
+    ++inhibitions_;
+    inhibited_ = true;
   }
 }
 

@@ -76,6 +76,26 @@
 
 namespace swarm {
 
+/// What sort_source_answers() decided in one step.
+struct SourceAnswerSort {
+  bool recruitment_draw = false;  ///< uncommitted, in the nest, with a source answer: one draw
+  bool recruited = false;         ///< that draw succeeded: the first source answer is kept
+  bool inhibition_draw = false;   ///< committed, in the nest, another source's answer: one draw
+  bool inhibited = false;         ///< that draw succeeded: the robot should forget its source
+};
+/// Step 1 of this file's header comment, for any controller on the social odometry handshake:
+/// copies `frame`'s messages into `out` (appended) with the source answers addressed to this
+/// robot sorted for recruitment (P_R = p_recruit) and cross-inhibition (P_I = p_inhibit), at
+/// most one draw of each from `rng`, recruitment first. `use_answers` false: every source answer
+/// is dropped (its call kept). `own` is the robot's source estimate and `pose_at_send` its
+/// odometric pose when the messages were measured (the previous tick); the nest is a black
+/// ground in `frame`.
+SourceAnswerSort sort_source_answers(const SensorFrame& frame, bool use_answers,
+                                     bool is_committed, const Belief& own,
+                                     const Pose& pose_at_send, double same_source_radius_m,
+                                     double p_recruit, double p_inhibit, Rng& rng,
+                                     std::vector<ReceivedMessage>& out);
+
 /// Study 2's PFSM (spec 4) with social odometry (WA) for the nest and one source.
 class NssForagingController : public Controller {
  public:
