@@ -14,6 +14,8 @@ add_library(swarm_robot_agent
   src/social_odometry_navigation_controller.cpp
   src/social_odometry_items_controller.cpp
   src/nss_foraging_controller.cpp
+  src/naming_game.cpp
+  src/nss_naming_controller.cpp
 )
 add_library(swarm::robot_agent ALIAS swarm_robot_agent)
 target_include_directories(swarm_robot_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

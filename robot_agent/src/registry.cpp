@@ -7,6 +7,7 @@
 
 #include "swarm/control/controller.h"
 #include "swarm/control/nss_foraging_controller.h"
+#include "swarm/control/nss_naming_controller.h"
 #include "swarm/control/random_walk_controller.h"
 #include "swarm/control/social_odometry_items_controller.h"
 #include "swarm/control/social_odometry_navigation_controller.h"
@@ -33,6 +34,7 @@ Registry& registry() {
                          make<SocialOdometryNavigationController>()},
                         {SocialOdometryItemsController::kName, make<SocialOdometryItemsController>()},
                         {NssForagingController::kName, make<NssForagingController>()},
+                        {NssNamingController::kName, make<NssNamingController>()},
                     }};
   return r;
 }
