@@ -1,7 +1,7 @@
 # The `swarm` command line (build/bin/swarm).
 find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)
-add_executable(swarm swarm_main.cpp experiment.cpp launch.cpp)
+add_executable(swarm swarm_main.cpp experiment.cpp sweep.cpp launch.cpp)
 # swarm launch starts these from its own directory.
 add_dependencies(swarm world_server comm_bridge robot_agent)
 target_link_libraries(swarm PRIVATE swarm::world_server CLI11::CLI11 yaml-cpp swarm_warnings)

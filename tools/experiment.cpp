@@ -1,5 +1,7 @@
 #include "experiment.h"
 
+#include "sweep.h"
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -214,11 +216,20 @@ std::optional<nlohmann::ordered_json> read_json(const fs::path& path) {
   }
 }
 
-// A run is complete when its summary.json exists and parses (it is the last file a run writes).
+}  // namespace
+
 bool run_complete(const fs::path& dir) {
   auto s = read_json(dir / "summary.json");
   return s && s->is_object();
 }
+
+fs::path temporary_for(const fs::path& target) {
+  char host[256] = {};
+  if (gethostname(host, sizeof host - 1) != 0) std::strcpy(host, "host");
+  return target.string() + ".tmp." + host + "." + std::to_string(getpid());
+}
+
+namespace {
 
 nlohmann::ordered_json run_record(const PlannedRun& r) {
   nlohmann::ordered_json j;
@@ -238,12 +249,16 @@ std::string last_line(const fs::path& file) {
   return last;
 }
 
+}  // namespace
+
 std::string shell_quote(const std::string& s) {
   if (!s.empty() && s.find_first_of(" \t'\"$\\*?[]()&;|<>") == std::string::npos) return s;
   std::string q = "'";
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return q + "'";
 }
+
+namespace {
 
 // Starts `swarm run` for one planned run, stdout and stderr to <dir>/log.txt; returns its pid.
 pid_t start_run(const std::string& self, const PlannedRun& r, const fs::path& dir) {
@@ -409,9 +424,26 @@ void write_plan(const fs::path& out, const Experiment& e, const std::vector<Plan
     list.push_back(rj);
   }
   j["runs"] = list;
-  const fs::path tmp = out / "experiment.json.tmp";
+  // Chunks of one sweep (--only) write the same plan at once: write it only when it changed, and
+  // through a temporary of this process's own.
+  if (read_json(out / "experiment.json") == j) return;
+  const fs::path tmp = temporary_for(out / "experiment.json");
   std::ofstream(tmp) << j.dump(2) << "\n";
   fs::rename(tmp, out / "experiment.json");
+}
+
+// Copies the experiment file to out/experiment.yaml, when that differs, through a temporary.
+void copy_experiment_file(const fs::path& out, const std::string& file) {
+  std::ifstream src(file);
+  std::stringstream text;
+  text << src.rdbuf();
+  std::ifstream old(out / "experiment.yaml");
+  std::stringstream old_text;
+  old_text << old.rdbuf();
+  if (old && old_text.str() == text.str()) return;
+  const fs::path tmp = temporary_for(out / "experiment.yaml");
+  std::ofstream(tmp) << text.str();
+  fs::rename(tmp, out / "experiment.yaml");
 }
 
 // ---- Python tools --------------------------------------------------------------------------
@@ -675,7 +707,7 @@ int write_results(const std::string& out_dir, const std::vector<PlannedRun>& run
     merge_columns(columns, row);
     rows.emplace_back(row.begin(), row.end());
   }
-  const fs::path tmp = fs::path(out_dir) / "results.csv.tmp";
+  const fs::path tmp = temporary_for(fs::path(out_dir) / "results.csv");
   {
     std::ofstream f(tmp);
     if (!f) throw std::runtime_error("cannot write " + tmp.string());
@@ -693,16 +725,50 @@ int write_results(const std::string& out_dir, const std::vector<PlannedRun>& run
   return static_cast<int>(rows.size());
 }
 
+std::vector<const PlannedRun*> incomplete_runs(const std::string& out_dir,
+                                               const std::vector<const PlannedRun*>& runs,
+                                               const std::string& plan) {
+  std::vector<const PlannedRun*> todo;
+  for (const PlannedRun* r : runs) {
+    const fs::path dir = fs::path(out_dir) / "runs" / r->id;
+    if (!run_complete(dir)) {
+      todo.push_back(r);
+      continue;
+    }
+    const auto made = read_json(dir / "run.json");
+    if (!made || *made != run_record(*r)) {
+      throw std::runtime_error(dir.string() +
+                               " holds a completed run of a different plan (scenario, seed or "
+                               "overrides differ from " +
+                               plan + "); use another --out, or delete that directory");
+    }
+  }
+  return todo;
+}
+
 int run_experiment(const ExperimentOptions& o) {
+  if (!o.emit.empty() && (o.dry_run || !o.only.empty())) {
+    throw std::runtime_error("--emit writes a job file for every run: it takes neither --only "
+                             "nor --dry-run (its tasks run --only; see docs/cluster.md)");
+  }
   const Experiment e = load_experiment(o.file);
   const std::vector<PlannedRun> runs = expand_experiment(e, o.replications, o.quick);
+  // The runs this command is about: every run, or the chunk or run ids --only names.
+  std::vector<const PlannedRun*> selected;
+  if (o.only.empty()) {
+    for (const auto& r : runs) selected.push_back(&r);
+  } else {
+    for (const std::size_t i : select_runs(runs, o.only)) selected.push_back(&runs[i]);
+  }
   if (o.dry_run) {
-    for (const auto& r : runs) {
-      std::cout << r.id << " seed " << r.seed << " " << r.scenario;
-      for (const auto& s : r.sets) std::cout << " --set " << shell_quote(s);
+    for (const PlannedRun* r : selected) {
+      std::cout << r->id << " seed " << r->seed << " " << r->scenario;
+      for (const auto& s : r->sets) std::cout << " --set " << shell_quote(s);
       std::cout << "\n";
     }
-    std::cout << runs.size() << " runs\n";
+    std::cout << selected.size() << " runs";
+    if (!o.only.empty()) std::cout << " of " << runs.size() << " (--only " << o.only << ")";
+    std::cout << "\n";
     return 0;
   }
   for (const auto& r : runs) {
@@ -715,32 +781,19 @@ int run_experiment(const ExperimentOptions& o) {
   fs::create_directories(runs_dir);
 
   // Completed runs are kept as they are, after checking they were made by this same plan.
-  std::vector<const PlannedRun*> todo;
-  for (const auto& r : runs) {
-    const fs::path dir = runs_dir / r.id;
-    if (!run_complete(dir)) {
-      todo.push_back(&r);
-      continue;
-    }
-    const auto made = read_json(dir / "run.json");
-    if (!made || *made != run_record(r)) {
-      throw std::runtime_error(dir.string() +
-                               " holds a completed run of a different plan (scenario, seed or "
-                               "overrides differ from " +
-                               o.file + "); use another --out, or delete that directory");
-    }
-  }
+  const std::vector<const PlannedRun*> todo = incomplete_runs(o.out_dir, selected, o.file);
   write_plan(out, e, runs);
-  {
-    std::ifstream src(o.file);
-    std::ofstream(out / "experiment.yaml") << src.rdbuf();
-  }
+  copy_experiment_file(out, o.file);
+  if (!o.emit.empty()) return emit_jobs(o, e, runs.size(), runs.size() - todo.size());
+
   const int jobs =
       o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const std::size_t already = runs.size() - todo.size();
+  const std::size_t already = selected.size() - todo.size();
+  const std::string part = o.only.empty() ? "" : " (--only " + o.only + ")";
   std::fprintf(stderr,
-               "experiment %s: %zu runs (%zu already complete, %zu to run) on %d jobs -> %s\n",
-               e.name.c_str(), runs.size(), already, todo.size(), jobs, out.string().c_str());
+               "experiment %s%s: %zu runs (%zu already complete, %zu to run) on %d jobs -> %s\n",
+               e.name.c_str(), part.c_str(), selected.size(), already, todo.size(), jobs,
+               out.string().c_str());
 
   const std::string self = fs::read_symlink("/proc/self/exe").string();
   struct sigaction sa {};
@@ -751,7 +804,7 @@ int run_experiment(const ExperimentOptions& o) {
   sigaction(SIGINT, &sa, &old_int);
   sigaction(SIGTERM, &sa, &old_term);
 
-  SweepProgress progress(runs.size(), already);
+  SweepProgress progress(selected.size(), already);
   std::map<pid_t, const PlannedRun*> running;
   std::vector<std::string> failures;
   std::size_t next = 0;
@@ -806,26 +859,33 @@ int run_experiment(const ExperimentOptions& o) {
   sigaction(SIGINT, &old_int, nullptr);
   sigaction(SIGTERM, &old_term, nullptr);
 
-  write_results(o.out_dir, runs);
+  // A chunk leaves results.csv to `--merge`, which reads every chunk's run directories.
+  if (o.only.empty()) write_results(o.out_dir, runs);
   std::size_t complete = 0;
-  for (const auto& r : runs) complete += run_complete(runs_dir / r.id) ? 1 : 0;
-  const std::string results = (out / "results.csv").string();
+  for (const PlannedRun* r : selected) complete += run_complete(runs_dir / r->id) ? 1 : 0;
+  const std::string results =
+      o.only.empty() ? "results in " + (out / "results.csv").string()
+                     : "merge the chunks with: swarm experiment " + shell_quote(out.string()) +
+                           " --merge";
   if (g_signal != 0) {
     std::fprintf(stderr,
-                 "experiment %s: interrupted with %zu of %zu runs complete; run the same command "
-                 "again to resume. Partial results in %s\n",
-                 e.name.c_str(), complete, runs.size(), results.c_str());
+                 "experiment %s%s: interrupted with %zu of %zu runs complete; run the same "
+                 "command again to resume. %s\n",
+                 e.name.c_str(), part.c_str(), complete, selected.size(),
+                 o.only.empty() ? ("Partial " + results).c_str() : results.c_str());
     return 130;
   }
   if (!failures.empty()) {
     std::fprintf(stderr, "failed runs:\n");
     for (const auto& f : failures) std::fprintf(stderr, "  %s\n", f.c_str());
   }
-  std::fprintf(
-      stderr,
-      "experiment %s: %zu runs: %zu ok (%zu were already complete), %zu failed; results in %s\n",
-      e.name.c_str(), runs.size(), complete, already, failures.size(), results.c_str());
-  if (complete > 0) std::fprintf(stderr, "plots: swarm plot %s\n", out.string().c_str());
+  std::fprintf(stderr,
+               "experiment %s%s: %zu runs: %zu ok (%zu were already complete), %zu failed; %s\n",
+               e.name.c_str(), part.c_str(), selected.size(), complete, already, failures.size(),
+               results.c_str());
+  if (complete > 0 && o.only.empty()) {
+    std::fprintf(stderr, "plots: swarm plot %s\n", out.string().c_str());
+  }
   return failures.empty() ? 0 : 1;
 }
 
@@ -833,10 +893,12 @@ void ExperimentCommands::add_to(CLI::App& app) {
   experiment_ = app.add_subcommand(
       "experiment", "Run (or resume) an experiment: every condition x replication as a seeded run");
   experiment_
-      ->add_option("experiment", options_.file, "Experiment file (YAML, docs/experiments.md)")
+      ->add_option("experiment", options_.file,
+                   "Experiment file (YAML, docs/experiments.md); with --merge, the experiment "
+                   "directory")
       ->required();
-  experiment_->add_option("--out", options_.out_dir, "Experiment directory (runs/, results.csv)")
-      ->required();
+  experiment_->add_option("--out", options_.out_dir,
+                          "Experiment directory (runs/, results.csv); required but with --merge");
   experiment_->add_option("--jobs,-j", options_.jobs, "Runs in parallel (default: one per core)")
       ->check(CLI::Range(1, 4096));
   experiment_
@@ -846,6 +908,30 @@ void ExperimentCommands::add_to(CLI::App& app) {
   experiment_->add_flag("--quick", options_.quick,
                         "Smoke pass: few replications and short runs (the file's `quick`)");
   experiment_->add_flag("--dry-run", options_.dry_run, "Print the runs (id, seed, overrides) only");
+  experiment_
+      ->add_option("--only", options_.only,
+                   "Run only chunk K of N (K/N, 0-based: the runs i with i mod N = K, run-id "
+                   "order) or the listed run ids (c000-r0001,c002-r0000); results.csv is left to "
+                   "--merge (docs/cluster.md)")
+      ->type_name("K/N|IDS");
+  experiment_
+      ->add_option("--emit", options_.emit,
+                   "Run nothing: write a Slurm job-array script (DIR/slurm_array.sh) or a GNU "
+                   "parallel job file (DIR/parallel_jobs.txt) whose tasks run --only chunks")
+      ->check(CLI::IsMember({"slurm", "parallel"}));
+  auto* chunks = experiment_
+                     ->add_option("--chunks", options_.chunks,
+                                  "With --emit: number of chunks (array tasks, job lines); "
+                                  "default: chunks of 10 runs (at most 1000) for slurm, one run "
+                                  "per line for parallel")
+                     ->check(CLI::Range(1, 1000000));
+  experiment_
+      ->add_option("--chunk-size", options_.chunk_size, "With --emit: runs per chunk (at most)")
+      ->check(CLI::Range(1, 1000000))
+      ->excludes(chunks);
+  experiment_->add_flag("--merge", options_.merge,
+                        "Write DIR/results.csv from the run directories of every chunk (swarm "
+                        "experiment DIR --merge), listing what is not complete");
 
   plot_ = app.add_subcommand("plot", "Draw the plots of an experiment directory into DIR/plots/");
   plot_->add_option("dir", plot_dir_, "Experiment directory (with results.csv)")->required();
@@ -866,7 +952,23 @@ void ExperimentCommands::add_to(CLI::App& app) {
 }
 
 std::optional<int> ExperimentCommands::run() const {
-  if (experiment_ && *experiment_) return run_experiment(options_);
+  if (experiment_ && *experiment_) {
+    if (options_.merge) {
+      if (options_.dry_run || !options_.only.empty() || !options_.emit.empty()) {
+        throw std::runtime_error("--merge takes none of --dry-run, --only, --emit");
+      }
+      // swarm experiment DIR --merge, or swarm experiment FILE --out DIR --merge.
+      return merge_experiment(options_.out_dir.empty() ? options_.file : options_.out_dir);
+    }
+    if (options_.out_dir.empty()) {
+      throw std::runtime_error("swarm experiment: --out DIR is required (the experiment "
+                               "directory), except with --merge");
+    }
+    if ((options_.chunks || options_.chunk_size) && options_.emit.empty()) {
+      throw std::runtime_error("--chunks and --chunk-size go with --emit");
+    }
+    return run_experiment(options_);
+  }
   if (plot_ && *plot_) return run_python({"plot", plot_dir_});
   if (model_ && *model_) {
     std::vector<std::string> args = {"model", model_study_};

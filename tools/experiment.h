@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <utility>
@@ -73,6 +74,11 @@ struct ExperimentOptions {
   std::optional<int> replications;  ///< overrides the file's replication count
   bool quick = false;               ///< smoke pass: few replications, short runs
   bool dry_run = false;             ///< print the plan, run nothing
+  std::string only;                 ///< only these runs: "K/N" (chunk K of N) or run ids a,b
+  std::string emit;                 ///< "slurm" or "parallel": write a job file, run nothing
+  std::optional<int> chunks;        ///< with emit: number of chunks
+  std::optional<int> chunk_size;    ///< with emit: runs per chunk, at most
+  bool merge = false;               ///< file is an experiment directory: merge its runs
 };
 
 /// Runs (or resumes) an experiment; returns the exit code (0 when every run succeeded).
@@ -80,6 +86,21 @@ int run_experiment(const ExperimentOptions& options);
 
 /// Writes `out_dir`/results.csv from the run directories of `runs`; returns the rows written.
 int write_results(const std::string& out_dir, const std::vector<PlannedRun>& runs);
+
+/// True when the run directory holds a summary.json that parses (the last file a run writes).
+bool run_complete(const std::filesystem::path& run_dir);
+
+/// The runs of `runs` not complete in `out_dir`/runs/, in order; throws when a complete run's
+/// run.json (scenario, seed, overrides) differs from its plan (`plan` names it in the message).
+std::vector<const PlannedRun*> incomplete_runs(const std::string& out_dir,
+                                               const std::vector<const PlannedRun*>& runs,
+                                               const std::string& plan);
+
+/// `s` quoted for a POSIX shell when it needs to be.
+std::string shell_quote(const std::string& s);
+
+/// A temporary path next to `target`, unique to this host and process (chunks share a directory).
+std::filesystem::path temporary_for(const std::filesystem::path& target);
 
 /// The `experiment`, `plot` and `render` subcommands of the `swarm` command line.
 class ExperimentCommands {
