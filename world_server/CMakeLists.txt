@@ -11,6 +11,7 @@ add_library(swarm_run_layer
   src/measure.cpp
   src/social_odometry_measure.cpp
   src/study2_measure.cpp
+  src/study3_measure.cpp
   src/agent_table.cpp
 )
 add_library(swarm::run_layer ALIAS swarm_run_layer)

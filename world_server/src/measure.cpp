@@ -11,6 +11,7 @@
 #include "swarm/world/scenario.h"
 #include "swarm/world/social_odometry_measure.h"
 #include "swarm/world/study2_measure.h"
+#include "swarm/world/study3_measure.h"
 
 namespace swarm {
 namespace {
@@ -152,7 +153,8 @@ Registry& registry() {
                      {"items", make<ItemsMeasure>()}},
                     // A study's measure: one line here.
                     {{SocialOdometryMeasure::kName, make<SocialOdometryMeasure>()},
-                     {NssForagingMeasure::kName, make<NssForagingMeasure>()}}};
+                     {NssForagingMeasure::kName, make<NssForagingMeasure>()},
+                     {NssNamingMeasure::kName, make<NssNamingMeasure>()}}};
   return r;
 }
 

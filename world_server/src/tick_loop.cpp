@@ -37,7 +37,7 @@ void TickLoop::run(TickDriver& driver) {
   const std::size_t n = world_.robot_count();
   recorder_.observe(world_, CommStats{}, driver.telemetry());
   const Tick total = scenario_.ticks();
-  for (Tick t = world_.tick(); t < total && !driver.stop(); ++t) {
+  for (Tick t = world_.tick(); t < total && !driver.stop() && !recorder_.done(); ++t) {
     // 1-2. Sense and control.
     driver.control(t, *this, commands_);
     // 3. Route this tick's messages on the true poses of t, beside 4. actuation and physics.

@@ -60,6 +60,9 @@ class Measure {
   virtual void summarize(nlohmann::json& /*summary*/) const {}
   /// Closes its files.
   virtual void finish() {}
+  /// True once the measure has seen what it needs and the run may end (checked after each
+  /// observation; e.g. a vocabulary that converged). The run then ends after that tick.
+  virtual bool done() const { return false; }
 };
 
 /// Makes a measure.

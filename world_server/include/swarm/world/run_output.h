@@ -66,6 +66,13 @@ class RunRecorder {
   /// `extra`), writes it and closes every file.
   nlohmann::json finish(double wall_time_s, const std::vector<Telemetry>& telemetry,
                         const RunFaults& faults = {}, const nlohmann::json& extra = {});
+  /// True when a measure says the run may end (Measure::done()).
+  bool done() const {
+    for (const auto& m : measures_) {
+      if (m->done()) return true;
+    }
+    return false;
+  }
   /// The trajectory hash so far.
   std::string trajectory_hash() const { return hash_.hex(); }
   /// The shape of the controller's telemetry (state names for recordings).

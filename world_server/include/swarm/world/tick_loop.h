@@ -49,8 +49,8 @@ class TickLoop {
   /// during the previous tick (moved out), and the oracle pose when the controller needs it.
   /// Thread-safe for different robots during TickDriver::control().
   void sense(RobotId r, SensorFrame& frame);
-  /// Runs the scenario's ticks (from tick 0, after recording it) until the end or
-  /// driver.stop(). Throws std::runtime_error when physics gives a robot a non-finite pose (a
+  /// Runs the scenario's ticks (from tick 0, after recording it) until the end, driver.stop()
+  /// or a measure's done(). Throws std::runtime_error when physics gives a robot a non-finite pose (a
   /// run never records NaN).
   void run(TickDriver& driver);
   /// Writes summary.json and closes the run directory; summary.json's content.
