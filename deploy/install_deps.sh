@@ -10,7 +10,28 @@ packages=(
   libcli11-dev nlohmann-json3-dev
   python3 python3-numpy python3-matplotlib python3-yaml
   iproute2 procps
+  libcpp-httplib-dev chromium nodejs
 )
+
+# The tests' node packages (package.json: playwright-core, which drives Debian's chromium in the
+# viewer's browser tests), into the project's own node_modules (not committed).
+install_node_packages() {
+  local root
+  root=$(cd "$(dirname "$0")/.." && pwd)
+  # Debian's nodejs comes without npm; a Node.js from elsewhere (NodeSource) has its own.
+  if ! command -v npm >/dev/null 2>&1; then
+    [[ $(id -u) -eq 0 ]] || { echo "install_deps: need root to install npm" >&2; return 1; }
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends npm
+  fi
+  if (cd "$root" && node -e 'const p = require("./package.json");
+      for (const d of Object.keys({...p.dependencies, ...p.devDependencies})) require.resolve(d + "/package.json");' \
+      2>/dev/null); then
+    echo "install_deps: node packages present"
+  else
+    echo "install_deps: npm install in $root"
+    (cd "$root" && npm install --no-audit --no-fund)
+  fi
+}
 
 missing=()
 for p in "${packages[@]}"; do
@@ -19,6 +40,7 @@ done
 
 if ((${#missing[@]} == 0)); then
   echo "install_deps: all ${#packages[@]} packages present"
+  install_node_packages
   exit 0
 fi
 
@@ -30,4 +52,5 @@ fi
 export DEBIAN_FRONTEND=noninteractive
 apt-get update -qq
 apt-get install -y -qq --no-install-recommends "${missing[@]}"
+install_node_packages
 echo "install_deps: done"

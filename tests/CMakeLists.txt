@@ -65,3 +65,22 @@ target_link_libraries(plugin_world_server PRIVATE swarm::world_server_shell swar
 add_dependencies(test_plugins plugin_robot_agent plugin_world_server comm_bridge world_server swarm)
 target_include_directories(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/idl/include
   ${CMAKE_CURRENT_SOURCE_DIR}/support)
+
+# ---- swarm view ---------------------------------------------------------------------------------
+# The viewer's frame sources (tests/view/test_*.cpp), and its end-to-end tests in Debian's
+# chromium driven by playwright-core (node, tests/view/view_browser_test.js): a replay, and a
+# live 10-agent launch on DDS domain 69. Skipped (exit 77, saying why) where node, chromium or
+# node_modules/playwright-core is missing. Screenshots and logs: <build>/test_artefacts/view/.
+swarm_add_tests(view)
+add_dependencies(test_view_recording swarm world_server comm_bridge robot_agent)
+set(SWARM_VIEW_ARTEFACTS ${CMAKE_BINARY_DIR}/test_artefacts/view)
+add_test(NAME "view/replays a recording in a browser: robots at their poses, scrubber, play"
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/view/run_browser_test.sh replay $<TARGET_FILE:swarm>
+          ${PROJECT_SOURCE_DIR} ${SWARM_VIEW_ARTEFACTS})
+add_test(NAME "view/follows a live 10-agent launch in a browser"
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/view/run_browser_test.sh live $<TARGET_FILE:swarm>
+          ${PROJECT_SOURCE_DIR} ${SWARM_VIEW_ARTEFACTS} --domain 69)
+set_tests_properties(
+  "view/replays a recording in a browser: robots at their poses, scrubber, play"
+  "view/follows a live 10-agent launch in a browser"
+  PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

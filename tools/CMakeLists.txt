@@ -5,6 +5,9 @@ add_executable(swarm swarm_main.cpp experiment.cpp sweep.cpp launch.cpp)
 # swarm launch starts these from its own directory.
 add_dependencies(swarm world_server comm_bridge robot_agent)
 target_link_libraries(swarm PRIVATE swarm::world_server CLI11::CLI11 yaml-cpp swarm_warnings)
+# `swarm view` (tools/view): the web viewer of recordings and live runs.
+add_subdirectory(view)
+target_link_libraries(swarm PRIVATE swarm::view)
 # participant_ids.h only (header, no Fast DDS): the DDS domain range that launch and bench check.
 target_include_directories(swarm PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 

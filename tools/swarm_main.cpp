@@ -21,6 +21,7 @@
 #include "swarm/idl/participant_ids.h"
 #include "swarm/world/scenario.h"
 #include "swarm/world/simulation.h"
+#include "swarm/view/view_command.h"
 #include "experiment.h"
 #include "launch.h"
 
@@ -339,11 +340,14 @@ int main(int argc, char** argv) {
   experiment_commands.add_to(app);
   swarm::LaunchCommand launch_command;
   launch_command.add_to(app);
+  swarm::view::ViewCommand view_command;
+  view_command.add_to(app);
 
   CLI11_PARSE(app, argc, argv);
   try {
     if (const auto rc = experiment_commands.run()) return *rc;
     if (const auto rc = launch_command.run()) return *rc;
+    if (const auto rc = view_command.run()) return *rc;
     if (*run) return cmd_run(run_args, out, threads, record);
     if (*check) {
       if (list_params) return cmd_list_params(*list_params);
