@@ -11,6 +11,7 @@ packages=(
   python3 python3-numpy python3-matplotlib python3-yaml
   iproute2 procps
   libcpp-httplib-dev chromium nodejs
+  slurm-wlm munge parallel
 )
 
 # The tests' node packages (package.json: playwright-core, which drives Debian's chromium in the

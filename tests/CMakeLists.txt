@@ -51,6 +51,9 @@ add_dependencies(test_distributed impostor)
 add_dependencies(test_multihost swarm world_server comm_bridge robot_agent)
 target_include_directories(test_multihost PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 add_dependencies(test_experiment swarm)
+# The sweep tests run build/bin/swarm; test_slurm also deploy/local_slurm.sh (Slurm on localhost).
+add_dependencies(test_sweep swarm)
+add_dependencies(test_slurm swarm)
 # The work-around tests ask the dynamic linker about the executables.
 add_dependencies(test_fastdds_workarounds world_server comm_bridge robot_agent)
 
