@@ -281,7 +281,11 @@ async function live() {
   await page.waitForSelector('#status');
   const launch = start([swarm, 'launch', 'scenarios/random_walk.yaml', '--set', 'robots.count=10', '--set', 'clock.mode=realtime',
     '--duration', '25', '--seed', '5', '--record', '--domain', domain, '--out', run], 'live_launch');
-  await page.waitForSelector('body[data-ready="1"]', { timeout: 90000 });
+  await waitFor(async () => {
+    const status = await page.textContent('#status');
+    if (status.startsWith('error')) fail(`the page says: ${status}`);
+    return page.evaluate(() => document.body.dataset.ready === '1');
+  }, 'the first live frame on the page', 90000);
   const seen = [];  // frames the page showed: tick -> poses
   const grab = async () => {
     const f = await page.evaluate(() => window.swarmView.frame());

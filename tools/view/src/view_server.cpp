@@ -155,7 +155,7 @@ class ViewServer::Impl {
     std::string last_info;
     std::optional<Tick> sent;
     std::size_t rows = 0;
-    std::string last_status;
+    auto last_write = Clock::now();
     while (!stopping_ && sink.is_writable()) {
       nlohmann::json info = info_json(source_);
       if (status_) info["status"] = status_();
@@ -167,6 +167,7 @@ class ViewServer::Impl {
         if (!send_event(sink, "info", info.dump())) return;
         if (!last_info.empty()) rows = 0, sent.reset();
         last_info = text;
+        last_write = Clock::now();
       }
       const auto run = source_.info();
       const auto ticks = source_.ticks();
@@ -176,12 +177,20 @@ class ViewServer::Impl {
           return;
         }
         sent = ticks->second;
+        last_write = Clock::now();
         const TimeSeries series = source_.timeseries();
         if (series.rows.size() < rows) rows = 0;
         if (series.rows.size() > rows) {
           if (!send_event(sink, "metrics", timeseries_json(series, rows).dump())) return;
           rows = series.rows.size();
         }
+      }
+      // A comment line once a second while nothing else goes: a page that went away is
+      // noticed (the write fails) and its thread freed, even before the world starts.
+      if (Clock::now() - last_write > std::chrono::seconds(1)) {
+        static const char kKeepAlive[] = ": keep-alive\n\n";
+        if (!sink.write(kKeepAlive, sizeof kKeepAlive - 1)) return;
+        last_write = Clock::now();
       }
       std::this_thread::sleep_for(std::chrono::duration<double>(1.0 / kMaxStreamFps));
     }

@@ -106,7 +106,7 @@ function resize() {
   const h = canvas.clientHeight;
   canvas.width = Math.max(1, Math.round(w * dpr));
   canvas.height = Math.max(1, Math.round(h * dpr));
-  const span = view.info ? (view.info.arena.radius_m || 5) * 1.05 : 5;
+  const span = view.info && view.info.arena ? (view.info.arena.radius_m || 5) * 1.05 : 5;
   const scale = Math.min(w, h) / (2 * span);
   view.transform = { scale, x0: w / 2, y0: h / 2, dpr };
   // For tests and tools: CSS pixels of the world origin and per metre.
