@@ -99,6 +99,8 @@ std::vector<ParamSpec> NssNamingController::parameters() const {
                            "topology experiment: locked populations (see force_split) or all exploring"));
   p.push_back(integer_param("force_split", 25, 0, 1000000, "",
                             "force committed: robots with id below this know source 0, the others source 1"));
+  p.push_back(flag_param("nest_known_at_start", true,
+                         "robots start knowing the nest (placed around it); false: only by sensing or hearing it"));
   p.push_back(flag_param("stop_at_convergence", true,
                          "read by the nss_naming measure: end the run once the vocabulary has converged"));
   return p;
@@ -160,6 +162,7 @@ void NssNamingController::init(const ControllerContext& context) {
     throw std::invalid_argument(prefix + "force must be one of none, committed, exploring");
   }
   force_split_ = params.at("force_split").get<int>();
+  nest_known_at_start_ = params.at("nest_known_at_start").get<bool>();
   r0_m_ = params.at("r0_m").get<double>();
   blind_s_ = params.at("blind_s").get<double>();
   same_source_radius_m_ = params.at("same_source_radius_m").get<double>();
@@ -191,6 +194,7 @@ void NssNamingController::reset() {
   agent_.reset();
   state_ = State::kExplore;
   cross_direction_rad_ = 0.0;
+  started_ = false;
   const RobotId id = agent_.context().robot_id;
   minimal_ = MinimalNamingGame(minimal_.game(), id);
   category_ = CategoryGame(id, r0_m_);
@@ -339,6 +343,17 @@ ActuatorCommand NssNamingController::step(const SensorFrame& frame) {
   sorted_.has_true_pose = frame.has_true_pose;
   sorted_.true_pose = frame.true_pose;
   sorted_.messages.clear();
+  if (!started_) {
+    started_ = true;
+    if (nest_known_at_start_ && frame.has_true_pose && !oracle) {
+      // The nest in the odometric frame, which starts at (0, 0, 0) at the true start pose.
+      const Pose& t = frame.true_pose;
+      const double c = std::cos(-t.theta_rad), s = std::sin(-t.theta_rad);
+      const Vec2 d = agent_.context().true_nest - Vec2(t.x_m, t.y_m);
+      agent_.memory().set(Area::kNest,
+                          Belief{Vec2(c * d.x() - s * d.y(), s * d.x() + c * d.y()), kMaxConfidence});
+    }
+  }
   bool inhibited = false;
   const bool was_committed = committed();
   if (!blind && !oracle && force_ != Force::kExploring) {

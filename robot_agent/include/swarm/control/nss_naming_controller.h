@@ -46,6 +46,11 @@
 // game's words are heard by every robot in range. The target converts (dy, alpha) with its own
 // range and bearing of the speaker, then to its odometric frame.
 //
+// nest_known_at_start (default true; the spec is silent): the robots, placed around the nest,
+// start knowing where it is (stored at the first step from the true start pose, read once);
+// otherwise only robots that cross it during the blind walk know it, and in our runs 9 of 50
+// never learnt it and walked off for good (docs/study3.md).
+//
 // Forced modes (the topology experiment, spec 8): "committed": robots with id < force_split
 // know the true nest and source 0, the others source 1, always (the oracle, as study 2's
 // committed_perfect; no handshake, no inhibition); "exploring": every robot explores for ever
@@ -107,8 +112,10 @@ class NssNamingController : public Controller {
   void reset() override;
   /// See telemetry_spec().
   void telemetry_into(Telemetry& out) const override;
-  /// True with force "committed".
-  bool needs_true_pose() const override { return force_ == Force::kCommitted; }
+  /// True with force "committed" (the oracle) or nest_known_at_start (the start pose, once).
+  bool needs_true_pose() const override {
+    return force_ == Force::kCommitted || nest_known_at_start_;
+  }
 
   /// Current behaviour.
   State state() const { return state_; }
@@ -146,6 +153,8 @@ class NssNamingController : public Controller {
   double r0_m_ = 0.3;
   double blind_s_ = 200.0;
   double same_source_radius_m_ = 2.0;
+  bool nest_known_at_start_ = true;
+  bool started_ = false;  // the first step has run
 
   State state_ = State::kExplore;
   double cross_direction_rad_ = 0.0;  // on_source: odometric direction to keep
