@@ -84,16 +84,16 @@ Belief aggregate_random_switch(const Belief& own, const Belief& received, Rng& r
   return uniform01(rng) < p ? received : own;
 }
 
-Belief aggregate_weighted_average(const Belief& own, const Belief& received) {
+Belief aggregate_weighted_average(const Belief& own, const Belief& received, WaConfidence rule) {
   if (!own.known()) return received;
   if (!received.known()) return own;
   const double sum = own.confidence + received.confidence;
   return Belief{(own.confidence * own.position + received.confidence * received.position) / sum,
-                0.5 * sum};
+                rule == WaConfidence::kSum ? sum : 0.5 * sum};
 }
 
 Belief aggregate(Aggregation mechanism, const Belief& own, const Belief& received, double beta,
-                 Rng& rng) {
+                 Rng& rng, WaConfidence wa) {
   switch (mechanism) {
     case Aggregation::kFermi:
       return aggregate_fermi(own, received, beta);
@@ -102,7 +102,7 @@ Belief aggregate(Aggregation mechanism, const Belief& own, const Belief& receive
     case Aggregation::kRandomSwitch:
       return aggregate_random_switch(own, received, rng);
     case Aggregation::kWeightedAverage:
-      return aggregate_weighted_average(own, received);
+      return aggregate_weighted_average(own, received, wa);
     case Aggregation::kPerfectInformation:
       return own;
   }
@@ -265,7 +265,7 @@ int SocialOdometryMemory::receive(const std::vector<ReceivedMessage>& messages,
     contact.aggregated |= bit;
     const Vec2 p_robot = receive_area(m.shared, r.range_m, r.bearing_rad);
     const Belief received{to_odometric(pose_at_send, p_robot), m.confidence};
-    set(m.area, aggregate(mechanism, belief(m.area), received, beta, rng));
+    set(m.area, aggregate(mechanism, belief(m.area), received, beta, rng, wa_));
     ++answers;
   }
   return answers;

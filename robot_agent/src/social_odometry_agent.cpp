@@ -35,6 +35,9 @@ std::vector<ParamSpec> SocialOdometryAgent::study1_parameters() {
                                 "a neighbour's answer about an area is aggregated once per "
                                 "encounter, which ends after this many ticks unperceived "
                                 "(0: every answer)"));
+      p.push_back(choice_param("wa_confidence", "mean", {"mean", "sum"},
+                               "confidence of a weighted average: mean (c_j + c_i) / 2, spec 3.2; "
+                               "sum c_j + c_i, not the spec's (docs/social_odometry.md, 7)"));
     }
   }
   return p;
@@ -78,7 +81,14 @@ void SocialOdometryAgent::init(const ControllerContext& context, const nlohmann:
       params.contains("encounter_gap_steps") ? params.at("encounter_gap_steps").get<int>() : 0;
   if (encounter_gap_steps < 0)
     throw std::invalid_argument(prefix + "encounter_gap_steps must be >= 0");
-  memory_ = SocialOdometryMemory(encounter_gap_steps);
+  // Declared by study1_parameters() only: absent, the spec's rule.
+  const std::string wa = params.contains("wa_confidence")
+                             ? params.at("wa_confidence").get<std::string>()
+                             : std::string("mean");
+  if (wa != "mean" && wa != "sum")
+    throw std::invalid_argument(prefix + "wa_confidence must be mean or sum (got " + wa + ")");
+  memory_ = SocialOdometryMemory(encounter_gap_steps,
+                                 wa == "sum" ? WaConfidence::kSum : WaConfidence::kMean);
 
   const int tau_steps = params.at("tau_steps").get<int>();
   const double rho = params.at("rho").get<double>();

@@ -149,6 +149,31 @@ TEST_CASE("weighted average weights positions by confidence and averages confide
   CHECK(b.confidence == Approx(2.0));
 }
 
+TEST_CASE("weighted average with the mean confidence weighs contributions by recency, with the "
+          "summed one alike",
+          "[social][aggregation]") {
+  // Own (0, 0) at c = 1 meets three neighbours in turn, at (4, 0), (4, 0), (0, 0), each c = 1.
+  // Mean (spec 3.2): (0 + 4)/2 = 2, c 1; (2 + 4)/2 = 3, c 1; (3 + 0)/2 = 1.5: the last one met
+  // weighs 1/2, the one before 1/4, ... Sum: 2 at c 2; (2*2 + 4)/3 = 8/3 at c 3;
+  // (3 * 8/3 + 0)/4 = 2 at c 4: the plain average of the four estimates, (0 + 4 + 4 + 0)/4.
+  const std::vector<Vec2> met = {Vec2(4, 0), Vec2(4, 0), Vec2(0, 0)};
+  Belief mean{Vec2(0, 0), 1.0}, sum{Vec2(0, 0), 1.0};
+  for (const Vec2& p : met) {
+    mean = aggregate_weighted_average(mean, {p, 1.0}, WaConfidence::kMean);
+    sum = aggregate_weighted_average(sum, {p, 1.0}, WaConfidence::kSum);
+  }
+  CHECK(mean.position.x() == Approx(1.5));
+  CHECK(mean.confidence == Approx(1.0));
+  CHECK(sum.position.x() == Approx(2.0));
+  CHECK(sum.confidence == Approx(4.0));
+  // The rule reaches the memory through the controller parameter.
+  SocialOdometryNavigationController c;
+  nlohmann::json params = c.default_params();
+  CHECK(params.at("wa_confidence") == "mean");
+  params["wa_confidence"] = "median";
+  CHECK_THROWS_WITH(c.init(context_with(params, 2)), Catch::Contains("wa_confidence"));
+}
+
 TEST_CASE("hard switch keeps the more confident pair and one's own on a tie",
           "[social][aggregation]") {
   const Belief own{Vec2(1, 1), 2.0};
@@ -442,6 +467,27 @@ TEST_CASE("an encounter ends after the gap without perceiving the neighbour",
     mem.reset();
     CHECK(mem.receive({a}, {seen(7)}, 3, Pose{}, Aggregation::kWeightedAverage, 0, rng) == 1);
     CHECK(mem.belief(Area::kNest).position.x() == Approx(2.0).margin(1e-3));  // adopted
+  }
+}
+
+TEST_CASE("the memory averages with the Weighted Average confidence rule it was given",
+          "[social][encounter]") {
+  // Own nest (0, 0) at d = 4 m; neighbours 7 and 8 answer (2, 0) and (4, 0), c = 1/4 each.
+  // Mean: (1, 0) at c 1/4, then (2.5, 0) at c 1/4. Sum: (1, 0) at c 1/2, then
+  // (1/2 * 1 + 1/4 * 4) / (3/4) = (2, 0) at c 3/4: the plain average of (0, 0), (2, 0), (4, 0).
+  for (const WaConfidence rule : {WaConfidence::kMean, WaConfidence::kSum}) {
+    SocialOdometryMemory mem(kDefaultEncounterGapSteps, rule);
+    mem.store(Area::kNest, Vec2(0, 0));
+    mem.travel(4.0);
+    Rng rng(1);
+    mem.receive({answer_from(7, 3, Area::kNest, 1.5, 0.25)}, {seen(7)}, 3, Pose{},
+                Aggregation::kWeightedAverage, 0, rng);
+    mem.receive({answer_from(8, 3, Area::kNest, 3.5, 0.25)}, {seen(7), seen(8)}, 3, Pose{},
+                Aggregation::kWeightedAverage, 0, rng);
+    const Belief b = mem.belief(Area::kNest);
+    const bool sum = rule == WaConfidence::kSum;
+    CHECK(b.position.x() == Approx(sum ? 2.0 : 2.5).margin(1e-3));
+    CHECK(b.confidence == Approx(sum ? 0.75 : 0.25).epsilon(1e-3));
   }
 }
 

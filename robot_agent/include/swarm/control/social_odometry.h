@@ -79,12 +79,18 @@ Belief aggregate_fermi(const Belief& own, const Belief& received, double beta);
 Belief aggregate_hard_switch(const Belief& own, const Belief& received);
 /// Random switch: the received pair with probability c_i / (c_j + c_i) (one draw from `rng`).
 Belief aggregate_random_switch(const Belief& own, const Belief& received, Rng& rng);
-/// Weighted average: <(c_j p_j + c_i p_i) / (c_j + c_i), (c_j + c_i) / 2>.
-Belief aggregate_weighted_average(const Belief& own, const Belief& received);
+/// How Weighted Average sets the confidence of the average (docs/social_odometry.md, 7).
+enum class WaConfidence {
+  kMean,  ///< (c_j + c_i) / 2, spec 3.2: the average is weighted by recency
+  kSum,   ///< c_j + c_i, not the spec's: the average weighs every contribution alike
+};
+/// Weighted average: <(c_j p_j + c_i p_i) / (c_j + c_i), (c_j + c_i) / 2> (kSum: c_j + c_i).
+Belief aggregate_weighted_average(const Belief& own, const Belief& received,
+                                  WaConfidence rule = WaConfidence::kMean);
 /// Dispatches to the mechanism; every mechanism adopts `received` when `own` is unknown and
 /// keeps `own` when `received` is unknown; "pi" keeps `own`.
 Belief aggregate(Aggregation mechanism, const Belief& own, const Belief& received, double beta,
-                 Rng& rng);
+                 Rng& rng, WaConfidence wa = WaConfidence::kMean);
 
 /// What robot i sends about an area (spec 3.1): its distance to the area and alpha.
 struct SharedArea {
@@ -138,8 +144,10 @@ class SocialOdometryMemory {
  public:
   /// An encounter ends once its neighbour has gone unperceived for `encounter_gap_steps` ticks
   /// in a row (>= 0; 0: every answer is aggregated).
-  explicit SocialOdometryMemory(int encounter_gap_steps = kDefaultEncounterGapSteps)
-      : encounter_gap_steps_(encounter_gap_steps < 0 ? 0 : encounter_gap_steps) {}
+  /// `wa` is the confidence rule of Weighted Average.
+  explicit SocialOdometryMemory(int encounter_gap_steps = kDefaultEncounterGapSteps,
+                                WaConfidence wa = WaConfidence::kMean)
+      : encounter_gap_steps_(encounter_gap_steps < 0 ? 0 : encounter_gap_steps), wa_(wa) {}
   /// Forgets everything (estimates, last visited area, pending calls, encounters).
   void reset();
 
@@ -208,6 +216,7 @@ class SocialOdometryMemory {
   Contact& perceive(RobotId id);
 
   int encounter_gap_steps_;
+  WaConfidence wa_;
   std::array<AreaState, 2> areas_{};
   std::optional<Area> last_visited_;
   std::vector<Call> calls_;

@@ -29,6 +29,9 @@ constexpr int kStudy1TauSteps = 150;
 ///   neighbour's answer about an area is aggregated once per encounter, which ends once the
 ///   neighbour has gone unperceived for this many ticks in a row (0: every answer is
 ///   aggregated; docs/social_odometry.md).
+/// - wa_confidence ("mean" | "sum", "mean"; declared by study1_parameters() only): the
+///   confidence Weighted Average gives the average: (c_j + c_i) / 2 as in spec 3.2, or c_j + c_i
+///   (not the spec's; docs/social_odometry.md, section 7, says why it exists).
 /// - tau_steps (int, 10; study 1: 150), rho (double, 0.0): random walk of the explore state
 ///   (spec 2; the e-puck renews its direction every 5 tau steps); 150 is calibrated against
 ///   study 1's timing (docs/social_odometry.md).
@@ -40,7 +43,8 @@ class SocialOdometryAgent {
  public:
   /// The shared parameters above, with their ranges.
   static std::vector<ParamSpec> parameters();
-  /// parameters() with study 1's defaults: tau_steps 150, and encounter_gap_steps (10).
+  /// parameters() with study 1's defaults: tau_steps 150, plus encounter_gap_steps (10) and
+  /// wa_confidence ("mean").
   static std::vector<ParamSpec> study1_parameters();
   /// Telemetry numbers both controllers report: nest_x_m, nest_y_m, nest_confidence,
   /// source_x_m, source_y_m, source_confidence (odometric frame; confidence 0 = unknown).
