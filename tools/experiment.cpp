@@ -4,6 +4,7 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
@@ -289,6 +290,33 @@ pid_t start_run(const std::string& self, const PlannedRun& r, const fs::path& di
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) throw std::runtime_error("cannot start " + self + ": " + std::strerror(rc));
   return pid;
+}
+
+// Claims run `id` of the sweep in `out` for this process: flock(2) on out/locks/<id>, held until
+// the returned descriptor is closed or the process ends, however it ends. Two commands sweeping
+// one directory (an array task resubmitted while it still runs, a chunk run by hand beside it)
+// so never run a run twice. Returns -1 when another process holds the claim. Where the file
+// system has no locks (Lustre without -o flock) it warns once and claims anyway.
+int claim_run(const fs::path& out, const std::string& id) {
+  static bool warned = false;
+  std::error_code ec;
+  fs::create_directories(out / "locks", ec);
+  const std::string path = (out / "locks" / id).string();
+  const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd >= 0 && flock(fd, LOCK_EX | LOCK_NB) == 0) return fd;
+  const int err = errno;
+  if (fd >= 0 && err == EWOULDBLOCK) {
+    close(fd);
+    return -1;
+  }
+  if (!warned) {
+    std::fprintf(stderr,
+                 "warning: cannot lock %s (%s): runs are not protected against a second "
+                 "command sweeping the same directory\n",
+                 path.c_str(), std::strerror(err));
+    warned = true;
+  }
+  return fd >= 0 ? fd : open("/dev/null", O_RDONLY | O_CLOEXEC);
 }
 
 std::atomic<int> g_signal{0};
@@ -807,15 +835,27 @@ int run_experiment(const ExperimentOptions& o) {
   SweepProgress progress(selected.size(), already);
   std::map<pid_t, const PlannedRun*> running;
   std::vector<std::string> failures;
+  std::vector<std::string> elsewhere;  // runs another command held the claim of
+  std::map<pid_t, int> claims;         // the claim (lock descriptor) of each running child
   std::size_t next = 0;
   while ((next < todo.size() || !running.empty()) && g_signal == 0) {
     while (static_cast<int>(running.size()) < jobs && next < todo.size()) {
       const PlannedRun* r = todo[next++];
       const fs::path dir = runs_dir / r->id;
+      // Another command may run this run now, or have completed it since the check above.
+      const int claim = claim_run(out, r->id);
+      if (claim < 0 || run_complete(dir)) {
+        if (claim < 0) elsewhere.push_back(r->id);
+        if (claim >= 0) close(claim);
+        progress.finished(true);
+        continue;
+      }
       fs::remove_all(dir);  // leftovers of an interrupted attempt
       fs::create_directories(dir);
       std::ofstream(dir / "run.json") << run_record(*r).dump(2) << "\n";
-      running[start_run(self, *r, dir)] = r;
+      const pid_t pid = start_run(self, *r, dir);
+      running[pid] = r;
+      claims[pid] = claim;
     }
     int status = 0;
     const pid_t pid = waitpid(-1, &status, WNOHANG);
@@ -828,6 +868,8 @@ int run_experiment(const ExperimentOptions& o) {
     if (it == running.end()) continue;
     const PlannedRun* r = it->second;
     running.erase(it);
+    close(claims[pid]);
+    claims.erase(pid);
     if (g_signal != 0) break;  // interrupted: a child stopped by the same Ctrl-C is no failure
     const fs::path dir = runs_dir / r->id;
     const bool exited = WIFEXITED(status);
@@ -878,6 +920,13 @@ int run_experiment(const ExperimentOptions& o) {
   if (!failures.empty()) {
     std::fprintf(stderr, "failed runs:\n");
     for (const auto& f : failures) std::fprintf(stderr, "  %s\n", f.c_str());
+  }
+  if (!elsewhere.empty()) {
+    std::string ids;
+    for (const auto& id : elsewhere) ids += " " + id;
+    std::fprintf(stderr,
+                 "%zu runs left to another command that was running them (claims in %s):%s\n",
+                 elsewhere.size(), (out / "locks").string().c_str(), ids.c_str());
   }
   std::fprintf(stderr,
                "experiment %s%s: %zu runs: %zu ok (%zu were already complete), %zu failed; %s\n",

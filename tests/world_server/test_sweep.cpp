@@ -1,5 +1,9 @@
 // Sweeps beyond one machine as a user runs them (build/bin/swarm): the chunks of --only, the
 // job files of --emit, and --merge, whose results.csv is the one a local sweep writes.
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <filesystem>
@@ -288,6 +292,34 @@ TEST_CASE("GNU parallel runs the job file through --sshloginfile and the merge e
   const Result m = swarm("experiment " + out.string() + " --merge");
   INFO(m.output);
   REQUIRE(m.code == 0);
+  swarm_test::check_same_results(local_sweep(dir, file), out, kRuns);
+}
+
+TEST_CASE("a run that another command is running is left to it, not run twice",
+          "[sweep][resume]") {
+  TempDir dir;
+  const std::string file = dir.write("e.yaml", swarm_test::small_sweep_text());
+  const fs::path out = dir.path / "out";
+  // This test holds the claim of c000-r0001, as a second sweep of the directory would.
+  fs::create_directories(out / "locks");
+  const int fd = open((out / "locks" / "c000-r0001").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  REQUIRE(fd >= 0);
+  REQUIRE(flock(fd, LOCK_EX | LOCK_NB) == 0);
+  Result r = swarm("experiment " + file + " --out " + out.string() + " --jobs 2");
+  INFO(r.output);
+  CHECK(r.code == 0);
+  CHECK_THAT(r.output, Catch::Contains("1 runs left to another command that was running them"));
+  CHECK_THAT(r.output, Catch::Contains("6 runs: 5 ok"));
+  CHECK_FALSE(fs::exists(out / "runs" / "c000-r0001"));
+  auto rows = swarm_test::read_results_csv(out).rows;
+  REQUIRE(rows.size() == kRuns);
+  CHECK(rows[1].at("status") == "not run");
+  close(fd);
+  // Released: the next sweep runs it.
+  r = swarm("experiment " + file + " --out " + out.string() + " --jobs 2");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.output, Catch::Contains("6 runs (5 already complete, 1 to run)"));
   swarm_test::check_same_results(local_sweep(dir, file), out, kRuns);
 }
 
