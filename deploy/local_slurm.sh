@@ -17,7 +17,7 @@
 set -euo pipefail
 
 cmd=${1:-}
-dir=${2:-${SWARM_SLURM_DIR:-/tmp/swarm-slurm}}
+dir=$(realpath -m "${2:-${SWARM_SLURM_DIR:-/tmp/swarm-slurm}}")  # the daemons need it absolute
 daemons=(munged slurmctld slurmd)
 
 usage() {
@@ -45,6 +45,17 @@ free_port() {  # the first TCP port from $1 on that nothing listens on
   echo "$p"
 }
 
+ours() {  # DIR was made by this script (so stop and start may empty it)
+  [[ -f $dir/.local_slurm ]]
+}
+
+refuse_foreign() {
+  if [[ -e $dir ]] && ! ours && [[ -n $(ls -A "$dir" 2>/dev/null) ]]; then
+    echo "local_slurm: $dir exists and was not made by $0: not touching it" >&2
+    exit 1
+  fi
+}
+
 show_logs() {
   for d in "${daemons[@]}"; do
     [[ -f $dir/$d.log ]] && { echo "--- $dir/$d.log (last lines)"; tail -n 15 "$dir/$d.log"; }
@@ -53,6 +64,7 @@ show_logs() {
 
 stop() {
   [[ -d $dir ]] || { echo "local_slurm: nothing to stop in $dir"; return 0; }
+  refuse_foreign
   if [[ -f $dir/slurm.conf ]] && pid_of slurmctld >/dev/null; then
     # Jobs first, so that no slurmstepd outlives its slurmd.
     SLURM_CONF=$dir/slurm.conf scancel --full --quiet --user="$(id -un)" 2>/dev/null || true
@@ -95,8 +107,10 @@ start() {
   # start at a time, until its daemons listen. The daemons do not inherit the lock (9>&-).
   exec 9>"${TMPDIR:-/tmp}/swarm-local-slurm.lock"
   flock 9
+  refuse_foreign
   rm -rf "$dir"
   mkdir -p "$dir"/{state,spool}
+  : >"$dir/.local_slurm"
   chmod 0700 "$dir"
   local node host ctld_port slurmd_port cpus memory
   node=$(hostname -s)
