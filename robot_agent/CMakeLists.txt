@@ -22,6 +22,8 @@ target_include_directories(swarm_robot_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(swarm_robot_agent PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE swarm_warnings)
 
+# swarm::firmware and robot_firmware (below) are all a cross build for a robot board needs.
+if(NOT SWARM_FIRMWARE_ONLY)
 # The agent executable: the DDS backend of one robot (links Fast DDS; the library above does not).
 find_package(CLI11 REQUIRED)
 # The agent as a function (swarm/agent/robot_agent_shell.h): an agent with controllers of its
@@ -33,3 +35,33 @@ target_link_libraries(swarm_robot_agent_shell PUBLIC swarm::robot_agent swarm::i
   PRIVATE CLI11::CLI11 swarm_warnings)
 add_executable(robot_agent src/robot_agent_main.cpp)
 target_link_libraries(robot_agent PRIVATE swarm::robot_agent_shell swarm_warnings)
+endif()
+
+# swarm::firmware: the robot side of a hardware-in-the-loop run, with no host-only dependency
+# (no Fast DDS, Box2D or yaml-cpp; tests/link_check proves it for robot_firmware): the wire
+# protocol (docs/firmware.md), its serial/pty/UDP carriers, the firmware loop and the hardware
+# layer's backends. CRC-32 from Boost.CRC (header-only, so the ARM cross build needs no ARM
+# library of it).
+if(NOT SWARM_FIRMWARE_ONLY)
+  find_package(Boost 1.74 REQUIRED)
+endif()
+add_library(swarm_firmware
+  src/wire.cpp
+  src/link.cpp
+  src/firmware.cpp
+  src/hardware.cpp
+)
+add_library(swarm::firmware ALIAS swarm_firmware)
+target_include_directories(swarm_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(swarm_firmware PUBLIC swarm::robot_agent PRIVATE Boost::headers swarm_warnings)
+
+# The firmware executable: the controllers over the hardware layer. CLI11 is header-only.
+add_executable(robot_firmware src/robot_firmware_main.cpp)
+target_link_libraries(robot_firmware PRIVATE swarm::firmware CLI11::CLI11 swarm_warnings)
+
+# The gateway: robot K's place in a distributed run (the agent shell), relayed to a firmware.
+if(NOT SWARM_FIRMWARE_ONLY)
+  add_executable(robot_gateway src/robot_gateway_main.cpp)
+  target_link_libraries(robot_gateway PRIVATE swarm::robot_agent_shell swarm::firmware CLI11::CLI11
+    swarm_warnings)
+endif()

@@ -24,6 +24,7 @@ swarm_add_tests(robot_agent)
 swarm_add_tests(comm_model)
 swarm_add_tests(world_server)
 swarm_add_tests(idl)
+swarm_add_tests(firmware)
 
 # ---- Link check (robot_agent) -------------------------------------------------------------------
 # The controller library links neither Fast DDS nor Box2D: its transitive link interface (walked

@@ -103,8 +103,16 @@ if(NOT CMAKE_SCRIPT_MODE_FILE)
     file(WRITE "${file}" "${text}\n")
   endfunction()
 
-  # Registers CTest `test_name` checking that `target` links neither Fast DDS nor Box2D.
+  # Registers CTest `test_name` checking that `target` links neither Fast DDS nor Box2D; an
+  # optional third and fourth argument replace the forbidden link and symbol regexes.
   function(swarm_add_link_check target test_name)
+    set(extra "")
+    if(ARGC GREATER 2)
+      list(APPEND extra "-DFORBIDDEN_LINK_REGEX=${ARGV2}")
+    endif()
+    if(ARGC GREATER 3)
+      list(APPEND extra "-DFORBIDDEN_SYMBOL_REGEX=${ARGV3}")
+    endif()
     set(closure_file "${CMAKE_BINARY_DIR}/link_check/${target}_link_closure.txt")
     # Walk the closure once every CMakeLists.txt has run, so later target_link_libraries() calls
     # (from any directory) are seen too.
@@ -116,6 +124,7 @@ if(NOT CMAKE_SCRIPT_MODE_FILE)
         -DCLOSURE_FILE=${closure_file}
         -DLIBRARY=$<TARGET_FILE:${target}>
         -DNM=${CMAKE_NM}
+        ${extra}
         -P ${CMAKE_CURRENT_FUNCTION_LIST_FILE})
   endfunction()
   return()

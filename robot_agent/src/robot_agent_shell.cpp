@@ -1,6 +1,7 @@
-// robot_agent: one robot's controller as its own process. Takes its controller and parameters
-// from the run configuration the world publishes, joins with its robot id, then answers every
-// sensor frame with an actuator command. A new world session resets it.
+// The agent shell (swarm/agent/agent_shell.h): one robot's side of a distributed run. Takes
+// the run configuration the world publishes, joins with its robot id, then answers every sensor
+// frame with an actuator command through its RobotDriver: the controller in this process
+// (robot_agent, below) or a firmware over a link (robot_gateway). A new world session resets it.
 
 #include <sched.h>
 #include <signal.h>
@@ -17,6 +18,7 @@
 #include <random>
 #include <thread>
 
+#include "swarm/agent/agent_shell.h"
 #include "swarm/agent/robot_agent_shell.h"
 #include "swarm/control/controller.h"
 #include "swarm/idl/cli.h"
@@ -32,7 +34,7 @@ using namespace swarm;
 using Clock = std::chrono::steady_clock;
 namespace dds = idl::dds;
 
-constexpr int kExitRefused = 3;
+constexpr int kExitRefused = kExitAgentRefused;
 std::atomic<bool> g_stop{false};
 
 template <typename Sample>
@@ -51,22 +53,22 @@ class CallbackListener : public dds::DataReaderListener {
   std::function<void(const Sample&)> f_;
 };
 
-class Agent {
+class Agent : public AgentLink {
  public:
-  Agent(RobotId id, const idl::DdsOptions& dds_options, double rejoin_s, std::int64_t nan_tick,
-        double give_up_s)
-      : give_up_(give_up_s, Clock::now()),
-        give_up_s_(give_up_s),
-        id_(id),
-        rejoin_s_(rejoin_s),
-        nan_tick_(nan_tick),
-        participant_listener_("robot_agent " + std::to_string(id)),
+  Agent(const AgentShellOptions& options, RobotDriver& driver)
+      : driver_(driver),
+        give_up_(options.give_up_s, Clock::now()),
+        give_up_s_(options.give_up_s),
+        id_(options.id),
+        rejoin_s_(options.rejoin_s),
+        nan_tick_(options.nan_tick),
+        participant_listener_(driver.name() + " " + std::to_string(options.id)),
         config_listener_([this](const swarm_dds::RunConfig& c) { on_config(c); }),
         reply_listener_([this](const swarm_dds::JoinReply& r) { on_reply(r); }),
         status_listener_([this](const swarm_dds::RunStatus& s) { on_status(s); }),
         frame_listener_([this](const swarm_dds::SensorFrame& f) { on_frame(f); }),
-        dds_options_(dds_options),
-        watch_(seconds(rejoin_s)) {
+        dds_options_(options.dds),
+        watch_(seconds(options.rejoin_s)) {
     std::random_device rd;
     agent_session_ = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^ static_cast<std::uint64_t>(getpid());
   }
@@ -82,11 +84,16 @@ class Agent {
       return false;
     }
     node_ = std::make_unique<idl::DdsNode>(client_options(dds_options_),
-                                           "robot_agent_" + std::to_string(id_), &participant_listener_);
+                                           driver_.name() + "_" + std::to_string(id_), &participant_listener_);
     join_writer_ = node_->writer(node_->topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest),
                                 idl::state_writer_qos());
     command_writer_ = node_->writer(
         node_->topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand), node_->stream_writer_qos(4));
+    if (driver_.reports_rejections()) {  // only gateways: no extra endpoint for every agent
+      rejections_writer_ = node_->writer(
+          node_->topic<swarm_dds::LinkRejectionsPubSubType>(idl::topics::kLinkRejections),
+          idl::state_writer_qos());
+    }
     frame_reader_ = node_->reader(node_->topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(id_)),
                  node_->stream_reader_qos(2), &frame_listener_);
     auto reply_qos = idl::state_reader_qos(4);
@@ -106,6 +113,10 @@ class Agent {
     while (!g_stop) {
       changed_.wait_for(lock, std::chrono::milliseconds(100));
       if (gave_up()) return idl::kExitGaveUp;
+      if (failed_) {
+        spdlog::error("robot {}: {}", id_, refusal_);
+        return fail_code_;
+      }
       if (refused_) {
         spdlog::error("robot {}: join refused: {}", id_, refusal_);
         return kExitRefused;
@@ -114,6 +125,7 @@ class Agent {
         spdlog::info("robot {}: run finished after {} steps", id_, steps_);
         return 0;
       }
+      if (rejections_dirty_ && connected_) publish_rejections();
       if (!joined_ && Clock::now() - last_wait_report_ > std::chrono::seconds(5)) {
         last_wait_report_ = Clock::now();
         dds::PublicationMatchedStatus w;
@@ -126,8 +138,9 @@ class Agent {
       }
       // Join once this agent's frame reader and command writer are matched with the world, so
       // that no sample of tick 0 can be lost; ask again if no reply comes.
-      if (config_ && !joined_ && !refused_ && Clock::now() - last_join_ > std::chrono::seconds(2) &&
-          endpoints_matched()) {
+      if (config_ && scenario_ && !joined_ && !starting_ && !refused_ &&
+          Clock::now() - last_join_ > std::chrono::seconds(2) && endpoints_matched() &&
+          driver_.can_join()) {
         send_join();
       }
       // A restarted world, or silence from one heard before: start over with a new
@@ -141,8 +154,7 @@ class Agent {
         lock.lock();
         config_.reset();
         scenario_.reset();
-        controller_.reset();
-        joined_ = running_ = false;
+        joined_ = running_ = starting_ = false;
         watch_.connected();
         connected_ = true;
         last_join_ = Clock::time_point{};
@@ -157,6 +169,41 @@ class Agent {
       }
     }
     return 130;
+  }
+
+  // AgentLink: the driver's calls from its own threads.
+  void started() override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (starting_) confirm_join();
+  }
+  void answer(const ActuatorCommand& command, const Telemetry& telemetry) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!joined_ || !config_ || !connected_ || command.robot_id != id_) return;
+    write_command(command, telemetry);
+  }
+  void controller_gone(const std::string& why) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (joined_ || starting_) {
+      spdlog::warn("robot {}: {}: no commands until it is back, then joining again", id_, why);
+    }
+    joined_ = starting_ = false;
+    last_join_ = Clock::time_point{};
+    changed_.notify_all();
+  }
+  void fail(int exit_code, const std::string& reason) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (failed_) return;
+    failed_ = true;
+    fail_code_ = exit_code;
+    refusal_ = reason;
+    changed_.notify_all();
+  }
+  void report_rejections(const std::map<std::string, std::uint64_t>& counts) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (counts == rejections_) return;
+    rejections_ = counts;
+    rejections_dirty_ = true;
+    changed_.notify_all();
   }
 
  private:
@@ -189,7 +236,7 @@ class Agent {
     j.agent_session(agent_session_);
     j.attempt(++attempt_);
     j.robot_kind(scenario_ ? to_string(scenario_->robots.spec.kind) : std::string());
-    j.controller(scenario_ ? scenario_->controller.name : std::string());
+    j.controller(scenario_ ? scenario_->controller.name.substr(0, 64) : std::string());
     j.pid(static_cast<std::uint32_t>(getpid()));
     join_writer_->write(&j);
     last_join_ = Clock::now();
@@ -212,14 +259,20 @@ class Agent {
     if (!heard_from_world(c.world_session(), false)) return;
     if (config_) return;  // a new session starts over with a new participant
     config_ = c;
-    joined_ = running_ = finished_ = false;
-    controller_.reset();
+    joined_ = running_ = finished_ = starting_ = false;
     scenario_.reset();
     try {
       scenario_ = parse_scenario(c.scenario_yaml(), "the world's run configuration");
     } catch (const std::exception& e) {
       refused_ = true;  // e.g. a controller this agent was not built with
       refusal_ = std::string("cannot use the world's scenario:\n") + e.what();
+    }
+    if (!refused_) {
+      const std::string why = driver_.accept(*scenario_, id_);
+      if (!why.empty()) {
+        refused_ = true;
+        refusal_ = why;
+      }
     }
     if (!refused_ && id_ >= c.robot_count()) {
       refused_ = true;
@@ -235,23 +288,57 @@ class Agent {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!heard_from_world(r.world_session(), false)) return;
     if (r.robot_id() != id_ || r.agent_session() != agent_session_ || !config_ || !scenario_ ||
-        r.world_session() != config_->world_session() || joined_) {
+        r.world_session() != config_->world_session() || joined_ || starting_) {
       return;
     }
     if (!r.accepted()) {
       refused_ = true;
       refusal_ = r.reason().to_string();
     } else {
-      // A fresh controller for every accepted join.
-      controller_ = make_controller(scenario_->controller.name);
-      controller_->init(controller_context(*scenario_, id_));
-      joined_ = true;
-      last_frame_ = Clock::now();
-      send_join(true);
-      spdlog::info("robot {}: joined world session {:016x} with controller {}", id_,
-                   config_->world_session(), scenario_->controller.name);
+      // A fresh controller for every accepted join (now, or once the driver says it runs).
+      starting_ = true;
+      if (driver_.start(controller_context(*scenario_, id_), *scenario_)) confirm_join();
     }
     changed_.notify_all();
+  }
+
+  // Called with mutex_ held: the controller of an accepted join runs; frames may come.
+  void confirm_join() {
+    starting_ = false;
+    joined_ = true;
+    last_frame_ = Clock::now();
+    send_join(true);
+    spdlog::info("robot {}: joined world session {:016x} with controller {}", id_,
+                 config_->world_session(), scenario_->controller.name);
+  }
+
+  // Called with mutex_ held.
+  void write_command(ActuatorCommand command, const Telemetry& telemetry) {
+    if (static_cast<std::int64_t>(command.tick) == nan_tick_) {
+      command.left_mps = std::nan("");  // fault injection: the world must reject this
+      spdlog::warn("robot {}: sending a NaN wheel speed at tick {} (fault injection)", id_, command.tick);
+    }
+    idl::to_dds(command, telemetry, config_->world_session(), agent_session_, command_sample_);
+    command_writer_->write(&command_sample_);
+    ++steps_;
+  }
+
+  // Called with mutex_ held: the driver's rejection counts, as the world's latest of them.
+  void publish_rejections() {
+    if (!config_ || !rejections_writer_) return;
+    swarm_dds::LinkRejections sample;
+    sample.robot_id(id_);
+    sample.world_session(config_->world_session());
+    sample.agent_session(agent_session_);
+    for (const auto& [reason, count] : rejections_) {
+      if (sample.counts().size() >= 16) break;
+      swarm_dds::RejectionCount c;
+      c.reason(reason.substr(0, 32));
+      c.count(count);
+      sample.counts().push_back(c);
+    }
+    rejections_writer_->write(&sample);
+    rejections_dirty_ = false;
   }
 
   void on_status(const swarm_dds::RunStatus& s) {
@@ -262,31 +349,28 @@ class Agent {
     if (running && !running_) last_frame_ = Clock::now();  // the watchdog starts with the run
     running_ = running;
     watch_.set_running(running);
-    if (s.phase() == 2) finished_ = true;
+    if (s.phase() == 2) {
+      if (rejections_dirty_) publish_rejections();
+      finished_ = true;
+    }
     changed_.notify_all();
   }
 
   void on_frame(const swarm_dds::SensorFrame& sample) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!heard_from_world(sample.world_session(), true)) return;
-    if (!joined_ || !controller_ || !config_ || sample.world_session() != config_->world_session() ||
+    if (!joined_ || !config_ || sample.world_session() != config_->world_session() ||
         sample.robot_id() != id_) {
       return;
     }
     last_frame_ = Clock::now();
     watch_.set_running(true);
     const SensorFrame frame = idl::from_dds(sample);
-    ActuatorCommand command = controller_->step(frame);
-    command.robot_id = id_;
-    command.tick = frame.tick;
-    if (static_cast<std::int64_t>(frame.tick) == nan_tick_) {
-      command.left_mps = std::nan("");  // fault injection: the world must reject this
-      spdlog::warn("robot {}: sending a NaN wheel speed at tick {} (fault injection)", id_, frame.tick);
+    if (driver_.step(frame, command_, telemetry_)) {
+      command_.robot_id = id_;
+      command_.tick = frame.tick;
+      write_command(command_, telemetry_);
     }
-    controller_->telemetry_into(telemetry_);
-    idl::to_dds(command, telemetry_, config_->world_session(), agent_session_, command_sample_);
-    command_writer_->write(&command_sample_);
-    ++steps_;
   }
 
   // No world heard for --give-up-after: says so once; true from then on.
@@ -305,6 +389,7 @@ class Agent {
     return w.current_count > 0 && r.current_count > 0;
   }
 
+  RobotDriver& driver_;
   idl::GiveUp give_up_;
   double give_up_s_ = 0;
   RobotId id_;
@@ -316,14 +401,19 @@ class Agent {
   std::condition_variable changed_;
   std::optional<swarm_dds::RunConfig> config_;
   std::optional<Scenario> scenario_;  // the world's resolved scenario, from config_
-  std::unique_ptr<Controller> controller_;
   bool joined_ = false, running_ = false, finished_ = false, refused_ = false;
+  bool starting_ = false;  // a join was accepted; the driver's controller is starting
+  bool failed_ = false;    // the driver ended the shell (fail())
+  int fail_code_ = 1;
+  std::map<std::string, std::uint64_t> rejections_;  // the driver's, as last reported
+  bool rejections_dirty_ = false;
   bool connected_ = true;  // false while the participant is being replaced
   std::string refusal_;
   std::uint64_t steps_ = 0;
   Clock::time_point last_frame_{}, last_join_{};
   Clock::time_point last_wait_report_ = Clock::now();
   Telemetry telemetry_;
+  ActuatorCommand command_;
   swarm_dds::ActuatorCommand command_sample_;
 
   // Listeners outlive the participant (declared before it, destroyed after it).
@@ -337,44 +427,76 @@ class Agent {
   std::unique_ptr<idl::DdsNode> node_;
   dds::DataWriter* join_writer_ = nullptr;
   dds::DataWriter* command_writer_ = nullptr;
+  dds::DataWriter* rejections_writer_ = nullptr;
   dds::DataReader* frame_reader_ = nullptr;
+};
+
+// robot_agent's driver: the controller runs in this process, stepped on every frame.
+class InProcessDriver : public RobotDriver {
+ public:
+  std::string accept(const Scenario&, RobotId) override { return {}; }
+  bool start(const ControllerContext& context, const Scenario& scenario) override {
+    controller_ = make_controller(scenario.controller.name);
+    controller_->init(context);
+    return true;
+  }
+  bool step(const SensorFrame& frame, ActuatorCommand& command, Telemetry& telemetry) override {
+    if (!controller_) return false;
+    command = controller_->step(frame);
+    controller_->telemetry_into(telemetry);
+    return true;
+  }
+  std::string name() const override { return "robot_agent"; }
+
+ private:
+  std::unique_ptr<Controller> controller_;
 };
 
 }  // namespace
 
-int swarm::run_robot_agent(int argc, char** argv) {
-  CLI::App app{"swarmsim robot agent: one robot's controller over Fast DDS"};
-  std::uint32_t id = 0;
-  idl::DdsOptions dds;
-  std::string log_file;
-  double rejoin_s = 3.0;
-  app.add_option("--id", id, "Robot id to drive")->required();
-  idl::add_dds_options(app, dds, "--discovery", "World server address");
-  app.add_option("--rejoin-after", rejoin_s, "Join again after this long without a frame, s")
+void swarm::add_agent_shell_options(CLI::App& app, AgentShellOptions& o) {
+  app.add_option("--id", o.id, "Robot id to drive")->required();
+  idl::add_dds_options(app, o.dds, "--discovery", "World server address");
+  app.add_option("--rejoin-after", o.rejoin_s, "Join again after this long without a frame, s")
       ->capture_default_str();
-  app.add_option("--log", log_file, "Log file");
-  double give_up_s = idl::kDefaultGiveUpS;
-  app.add_option("--give-up-after", give_up_s, idl::kGiveUpHelp)->capture_default_str();
-  std::int64_t nan_tick = -1;
-  app.add_option("--fault-nan-at-tick", nan_tick,
+  app.add_option("--log", o.log_file, "Log file");
+  o.give_up_s = idl::kDefaultGiveUpS;
+  app.add_option("--give-up-after", o.give_up_s, idl::kGiveUpHelp)->capture_default_str();
+  app.add_option("--fault-nan-at-tick", o.nan_tick,
                  "Fault injection: send a NaN wheel speed in the command of this tick");
-  CLI11_PARSE(app, argc, argv);
+}
 
-  idl::setup_process_logging("robot_agent", log_file);
+int swarm::run_agent_shell(const AgentShellOptions& options, RobotDriver& driver,
+                           const std::string& process_name) {
+  idl::setup_process_logging(process_name, options.log_file);
   // Batch scheduling (for this thread and the Fast DDS threads it starts): a woken agent does
   // not preempt the world or the bridge, which then write a tick's samples in one go. Fewer
   // context switches: about +10 % ticks/s at 50 agents on 2 cores. Needs no privilege.
   sched_param batch{};
   if (sched_setscheduler(0, SCHED_BATCH, &batch) != 0) {
-    spdlog::debug("robot {}: batch scheduling not available", id);
+    spdlog::debug("robot {}: batch scheduling not available", options.id);
   }
   signal(SIGINT, [](int) { g_stop = true; });
   signal(SIGTERM, [](int) { g_stop = true; });
+  int rc = 1;
+  std::unique_ptr<Agent> agent;
   try {
-    Agent agent(id, dds, rejoin_s, nan_tick, give_up_s);
-    return agent.run();
+    agent = std::make_unique<Agent>(options, driver);
+    driver.attach(*agent);
+    rc = agent->run();
   } catch (const std::exception& e) {
-    spdlog::error("robot {}: {}", id, e.what());
-    return 1;
+    spdlog::error("robot {}: {}", options.id, e.what());
   }
+  driver.finished(rc == 0);  // the driver's threads stop before the agent they call goes
+  agent.reset();
+  return rc;
+}
+
+int swarm::run_robot_agent(int argc, char** argv) {
+  CLI::App app{"swarmsim robot agent: one robot's controller over Fast DDS"};
+  AgentShellOptions options;
+  add_agent_shell_options(app, options);
+  CLI11_PARSE(app, argc, argv);
+  InProcessDriver driver;
+  return run_agent_shell(options, driver, "robot_agent");
 }

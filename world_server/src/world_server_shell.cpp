@@ -51,6 +51,8 @@ struct Inbox {
   std::deque<std::pair<swarm_dds::JoinRequest, rtps::GuidPrefix_t>> joins;
   std::deque<swarm_dds::CommDeliveries> deliveries;
   std::vector<rtps::GuidPrefix_t> dropped;  // participants whose lease expired
+  // Robot gateways' link rejections, the latest sample of each (robot, agent session).
+  std::map<std::pair<std::uint32_t, std::uint64_t>, swarm_dds::LinkRejections> link_rejections;
   // The tick loop is woken once this many commands are queued (not by every command: each
   // wake-up is a context switch, and those are most of a tick's cost).
   std::size_t commands_wanted = 1;
@@ -149,6 +151,14 @@ class DistributedWorld : public TickDriver {
                              inbox_.deliveries.push_back(std::move(d));
                              return true;
                            }),
+        link_rejections_listener_(inbox_,
+                                  [this](swarm_dds::LinkRejections&& l, const rtps::GuidPrefix_t&) {
+                                    if (l.world_session() == session_) {
+                                      inbox_.link_rejections[{l.robot_id(), l.agent_session()}] =
+                                          std::move(l);
+                                    }
+                                    return false;
+                                  }),
         discovery_(server_options(options.dds), "world_server_discovery", &participant_listener_),
         node_(client_options(options.dds), "world_server", &node_listener_) {
     config_writer_ = node_.writer(node_.topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
@@ -168,6 +178,8 @@ class DistributedWorld : public TickDriver {
                  idl::state_reader_qos(4), &join_listener_);
     command_reader_ = node_.reader(node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand),
                                    node_.stream_reader_qos(4), &command_listener_);
+    node_.reader(node_.topic<swarm_dds::LinkRejectionsPubSubType>(idl::topics::kLinkRejections),
+                 idl::state_reader_qos(4), &link_rejections_listener_);
     delivery_reader_ = node_.reader(
         node_.topic<swarm_dds::CommDeliveriesPubSubType>(idl::topics::kDeliveries), node_.stream_reader_qos(4),
         &delivery_listener_);
@@ -199,6 +211,17 @@ class DistributedWorld : public TickDriver {
     const double wall = std::chrono::duration<double>(Clock::now() - start).count();
     RunFaults faults;
     faults.rejected_samples = agents_.rejected();
+    {
+      // What robot gateways dropped on their firmware links (wire_bad_crc, ...): the latest
+      // counts of each gateway, summed.
+      std::lock_guard<std::mutex> lock(inbox_.mutex);
+      for (const auto& [key, l] : inbox_.link_rejections) {
+        for (const auto& c : l.counts()) {
+          nlohmann::json& v = faults.rejected_samples[c.reason().to_string()];
+          v = (v.is_number() ? v.get<std::uint64_t>() : 0) + c.count();
+        }
+      }
+    }
     faults.robots_lost = agents_.robots_lost();
     faults.robots_rejoined = agents_.robots_rejoined();
     faults.missed_commands = agents_.missed_commands();
@@ -506,6 +529,7 @@ class DistributedWorld : public TickDriver {
   QueueListener<swarm_dds::ActuatorCommand> command_listener_;
   QueueListener<swarm_dds::JoinRequest> join_listener_;
   QueueListener<swarm_dds::CommDeliveries> delivery_listener_;
+  QueueListener<swarm_dds::LinkRejections> link_rejections_listener_;
   idl::LoggingParticipantListener node_listener_{"world_server"};
   // The discovery server: a participant of its own with the well-known GUID prefix, so that the
   // world's endpoints live on a participant with an ordinary prefix, which tells the others it

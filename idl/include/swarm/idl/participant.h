@@ -159,6 +159,8 @@ inline const char* const kJoinReply = "swarm/join_reply";
 inline const char* const kCommand = "swarm/command";
 inline const char* const kWorldState = "swarm/world_state";
 inline const char* const kDeliveries = "swarm/deliveries";
+/// What robot gateways dropped on their firmware links (swarm_dds::LinkRejections).
+inline const char* const kLinkRejections = "swarm/link_rejections";
 /// Robot `id`'s sensor frames: one topic per robot, so an agent receives only its own.
 inline std::string frame(std::uint32_t id) { return "swarm/frame/" + std::to_string(id); }
 }  // namespace topics
