@@ -32,6 +32,17 @@ swarm_add_tests(firmware)
 # tests/link_check.cmake. Build swarm_robot_agent before running it.
 include(${CMAKE_CURRENT_SOURCE_DIR}/link_check.cmake)
 swarm_add_link_check(swarm_robot_agent "robot_agent: links neither Fast DDS nor Box2D")
+# The firmware executable, and yaml-cpp too (docs/firmware.md): it takes its configuration from
+# the hello exchange, never from a scenario file.
+swarm_add_link_check(robot_firmware "robot_firmware: links neither Fast DDS, Box2D nor yaml-cpp"
+  "(fastrtps|fastcdr|fastdds|box2d|yaml)"
+  "(eprosima::|(^|[^A-Za-z0-9_])b2[A-Z_]|YAML::)")
+
+# Firmware in the loop: the distributed processes, robot_gateway and robot_firmware (domains 52-57).
+add_dependencies(test_firmware_in_the_loop swarm world_server comm_bridge robot_agent robot_gateway
+  robot_firmware)
+target_include_directories(test_firmware_in_the_loop PRIVATE ${PROJECT_SOURCE_DIR}/idl/include
+  ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
 # The command-line tests run build/bin/swarm.
 add_dependencies(test_cli swarm)

@@ -14,6 +14,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -43,7 +44,8 @@ pid_t spawn_logged(const std::vector<std::string>& argv, const std::string& log)
   posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
   posix_spawn_file_actions_adddup2(&actions, 1, 2);
   pid_t pid = 0;
-  const int rc = posix_spawn(&pid, cargs[0], &actions, nullptr, cargs.data(), environ);
+  // spawnp: a firmware command may name a program on PATH (qemu-arm ...).
+  const int rc = posix_spawnp(&pid, cargs[0], &actions, nullptr, cargs.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) throw std::runtime_error("cannot start " + argv[0] + ": " + std::strerror(rc));
   return pid;
@@ -80,6 +82,34 @@ void show_progress(const nlohmann::json& s, bool tty, Clock::time_point start) {
   }
 }
 
+// --firmware K=COMMAND values: robot -> COMMAND split on white space; throws saying what is wrong.
+std::map<int, std::vector<std::string>> parse_firmware(const std::vector<std::string>& specs,
+                                                       int robots) {
+  std::map<int, std::vector<std::string>> out;
+  for (const std::string& spec : specs) {
+    const auto eq = spec.find('=');
+    std::vector<std::string> words;
+    std::istringstream in(eq == std::string::npos ? "" : spec.substr(eq + 1));
+    for (std::string w; in >> w;) words.push_back(w);
+    int k = -1;
+    try {
+      std::size_t used = 0;
+      k = std::stoi(spec.substr(0, eq), &used);
+      if (used != eq) k = -1;
+    } catch (const std::exception&) {
+      k = -1;
+    }
+    if (eq == std::string::npos || k < 0 || words.empty()) {
+      throw std::runtime_error("--firmware " + spec + ": expected K=COMMAND (robot id, firmware command)");
+    }
+    if (k >= robots) {
+      throw std::runtime_error("--firmware " + spec + ": the scenario has robots 0.." + std::to_string(robots - 1));
+    }
+    if (!out.emplace(k, words).second) throw std::runtime_error("--firmware: robot " + std::to_string(k) + " given twice");
+  }
+  return out;
+}
+
 }  // namespace
 
 void LaunchCommand::add_to(CLI::App& app) {
@@ -91,8 +121,11 @@ void LaunchCommand::add_to(CLI::App& app) {
   command_->add_option("--duration", duration_s_, "Simulated duration in seconds");
   command_->add_option("--out", out_, "Run directory (default runs/<scenario>-seed<N>-launch)");
   command_->add_flag("--record", record_,
-                     "Also write recording.csv and recording_items.csv: every pose, state and "
-                     "item, every tick");
+                     "Also write recording.mcap: every pose, state, item and delivery, every "
+                     "tick (docs/recordings.md)");
+  command_->add_flag("--record-csv", record_csv_,
+                     "Also write the CSV recording (recording.csv, recording_items.csv, ...) as "
+                     "the run goes");
   command_->add_option("--threads", threads_, "(swarm run only; refused here)")
       ->group("");  // hidden: accepted so that it can be refused with the reason
   command_->add_option("--domain", domain_, "DDS domain id (default $SWARM_DOMAIN or 0)");
@@ -100,6 +133,9 @@ void LaunchCommand::add_to(CLI::App& app) {
   command_->add_option("--lease", lease_s_, "A robot whose agent sends no command for this "
                                             "long during a run is lost, s")
       ->capture_default_str();
+  command_->add_option("--firmware", firmware_,
+                       "K=COMMAND: robot K is served by robot_gateway and that firmware command, "
+                       "to which --link serial:PTY is appended (repeatable; docs/firmware.md)");
   command_->add_option("--joining", joining_,
                        "Agents started and not yet joined at once (default " +
                            std::to_string(kJoiningPerCore) + " per core; 0: all at once)");
@@ -117,6 +153,13 @@ std::optional<int> LaunchCommand::run() {
   if (seed_) sets.push_back("seed=" + std::to_string(*seed_));
   if (duration_s_) sets.push_back(duration_override(*duration_s_));
   const Scenario sc = load_scenario(scenario_, sets);  // errors exit 2 before anything starts
+  std::map<int, std::vector<std::string>> firmware;
+  try {
+    firmware = parse_firmware(firmware_, sc.robots.count);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "launch: %s\n", e.what());
+    return 2;
+  }
   const std::string out =
       out_.empty() ? "runs/" + fs::path(scenario_).stem().string() + "-seed" + std::to_string(sc.seed) +
                          "-launch"
@@ -178,6 +221,7 @@ std::optional<int> LaunchCommand::run() {
     std::vector<std::string> world_args = {(bin / "world_server").string(), scenario_, "--out", out,
                                            "--domain", dom, "--lease", lease};
     if (record_) world_args.push_back("--record");
+    if (record_csv_) world_args.push_back("--record-csv");
     if (join_timeout_s_) {
       world_args.insert(world_args.end(), {"--join-timeout", std::to_string(*join_timeout_s_)});
     }
@@ -188,18 +232,38 @@ std::optional<int> LaunchCommand::run() {
     std::fprintf(stderr, "launch: %s\n", e.what());
     g_interrupted = 1;
   }
+  // Robot K on firmware: its gateway makes a pseudo-terminal (RUN/logs/robot_firmware_K.pty),
+  // then the firmware command opens it as its serial line.
+  auto start_firmware = [&](const std::string& r, std::vector<std::string> command) {
+    const std::string pty = logs + "robot_firmware_" + r + ".pty";
+    fs::remove(pty);
+    start_child("robot_gateway_" + r, {(bin / "robot_gateway").string(), "--id", r, "--domain", dom,
+                                       "--lease", lease, "--link", "pty:" + pty});
+    const auto deadline = Clock::now() + std::chrono::seconds(10);
+    while (!fs::exists(fs::symlink_status(pty)) && Clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    command.insert(command.end(), {"--link", "serial:" + pty});
+    children[spawn_logged(command, logs + "robot_firmware_" + r + ".out")] = "robot_firmware_" + r;
+  };
   const int joining = joining_ >= 0 ? joining_ : kJoiningPerCore * cores;
-  std::fprintf(stderr, "launch: %d processes on DDS domain %d; logs in %s\n", sc.robots.count + 2,
+  std::fprintf(stderr, "launch: %d processes on DDS domain %d; logs in %s\n",
+               sc.robots.count + 2 + static_cast<int>(firmware.size()),
                domain, logs.c_str());
   int agents_started = 0;
   std::vector<std::string> refused;  // this launch's agents the world refused (exit 3)
   auto start_agents = [&](int joined) {
     while (!g_interrupted && agents_started < sc.robots.count &&
            (joining == 0 || agents_started - joined < joining)) {
-      const std::string r = std::to_string(agents_started++);
+      const int k = agents_started++;
+      const std::string r = std::to_string(k);
       try {
-        start_child("robot_agent_" + r, {(bin / "robot_agent").string(), "--id", r, "--domain",
-                                         dom, "--lease", lease});
+        if (const auto f = firmware.find(k); f != firmware.end()) {
+          start_firmware(r, f->second);
+        } else {
+          start_child("robot_agent_" + r, {(bin / "robot_agent").string(), "--id", r, "--domain",
+                                           dom, "--lease", lease});
+        }
       } catch (const std::exception& e) {
         std::fprintf(stderr, "launch: %s\n", e.what());
         g_interrupted = 1;
@@ -224,7 +288,10 @@ std::optional<int> LaunchCommand::run() {
       } else if (rc != 0) {
         std::fprintf(stderr, "%slaunch: %s exited with %d (see %s%s.log)\n", tty ? "\n" : "",
                      name.c_str(), rc, logs.c_str(), name.c_str());
-        if (rc == kAgentRefused && name.rfind("robot_agent_", 0) == 0) refused.push_back(name);
+        if (rc == kAgentRefused &&
+            (name.rfind("robot_agent_", 0) == 0 || name.rfind("robot_gateway_", 0) == 0)) {
+          refused.push_back(name);
+        }
       }
       continue;
     }
@@ -282,6 +349,12 @@ std::optional<int> LaunchCommand::run() {
   std::ofstream(fs::path(out) / "launch.json") << nlohmann::json{{"processes", processes}}.dump(2)
                                                 << "\n";
 
+  for (const auto& n : refused) {
+    if (n.rfind("robot_gateway_", 0) == 0) {
+      std::fprintf(stderr, "launch: %s refused its firmware or was refused (the reason is in %s%s.log)\n",
+                   n.c_str(), logs.c_str(), n.c_str());
+    }
+  }
   if (!refused.empty()) {
     // Another process drives a robot of this run (started before this launch, or anyone on
     // the domain): the run's summary would look clean, so the launch fails.

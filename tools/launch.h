@@ -29,13 +29,15 @@ class LaunchCommand {
   std::vector<std::string> sets_;
   std::optional<std::uint64_t> seed_;
   std::optional<double> duration_s_;
-  bool record_ = false;
+  bool record_ = false;      // recording.mcap
+  bool record_csv_ = false;  // the CSV recording
   std::optional<int> threads_;  // swarm run's option: refused, with why
   std::string out_;
   int domain_ = -1;
   std::optional<double> join_timeout_s_;  // unset: the world server's default
   double lease_s_ = 2.0;
   int joining_ = -1;  // agents started and not yet joined at once; -1: kJoiningPerCore per core
+  std::vector<std::string> firmware_;  // K=COMMAND: robot K on a gateway and that firmware
 };
 
 }  // namespace swarm
