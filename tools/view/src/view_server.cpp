@@ -278,6 +278,7 @@ std::optional<int> ViewCommand::run() {
     status = [r = live_run.get()] { return r->status(); };
   } else {
     try {
+      std::fprintf(stderr, "swarm view: reading the recording in %s\n", run_dir_.c_str());
       source = open_recording(run_dir_);
     } catch (const ScenarioError& e) {
       std::fprintf(stderr, "swarm view: %s: bad scenario.resolved.yaml:\n%s", run_dir_.c_str(), e.what());

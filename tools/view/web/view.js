@@ -70,6 +70,30 @@ function setupColours() {
   drawLegend();
 }
 
+// The colour scale of the chosen number: the range of the values seen so far this session
+// (declared bounds are often far wider than what a run reaches), within the declared bounds.
+function numberRange() {
+  const n = view.info.numbers[view.colour];
+  const seen = view.seen && view.seen[view.colour];
+  if (!seen || !(seen.hi >= seen.lo)) return [n.min, n.max];
+  const lo = Math.max(n.min, seen.lo);
+  const hi = Math.min(n.max, seen.hi);
+  return hi > lo ? [lo, hi] : [lo, lo + 1];
+}
+
+function noteNumbers(f) {
+  if (view.colour === 'state' || !f.v) return;
+  view.seen = view.seen || {};
+  const s = view.seen[view.colour] || (view.seen[view.colour] = { lo: Infinity, hi: -Infinity });
+  const before = [s.lo, s.hi];
+  for (const v of f.v) {
+    if (v === null) continue;
+    if (v < s.lo) s.lo = v;
+    if (v > s.hi) s.hi = v;
+  }
+  if (before[0] !== s.lo || before[1] !== s.hi) drawLegend();
+}
+
 function drawLegend() {
   const el = $('legend');
   el.innerHTML = '';
@@ -84,8 +108,11 @@ function drawLegend() {
     });
   } else {
     const n = view.info.numbers[view.colour];
+    const [lo, hi] = numberRange();
     const d = document.createElement('div');
-    d.innerHTML = `${n.min} <canvas class="ramp" width="120" height="10"></canvas> ${n.max} ${n.unit || ''}`;
+    d.id = 'ramp-legend';
+    d.title = `${n.meaning || n.name}; declared ${n.min} to ${n.max}`;
+    d.innerHTML = `${formatNumber(lo)} <canvas class="ramp" width="120" height="10"></canvas> ${formatNumber(hi)} ${n.unit || ''}`;
     el.appendChild(d);
     const rc = d.querySelector('canvas').getContext('2d');
     for (let x = 0; x < 120; ++x) {
@@ -168,12 +195,11 @@ function draw() {
     // Robots, one path per colour.
     const groups = new Map();
     const numbers = view.colour !== 'state' && f.v ? f.v : null;
-    const spec = numbers ? info.numbers[view.colour] : null;
+    const [lo, hi] = numbers ? numberRange() : [0, 1];
     for (let i = 0; i < n; ++i) {
       let colour;
       if (numbers) {
-        const span = spec.max - spec.min;
-        const q = Math.round(((numbers[i] - spec.min) / (span > 0 ? span : 1)) * 31) / 31;
+        const q = Math.round(((numbers[i] - lo) / (hi - lo)) * 31) / 31;
         colour = rampColour(q);
       } else {
         colour = view.stateColours[f.s[i]] || '#7f7f7f';
@@ -330,6 +356,7 @@ function numberParam() {
 
 function showFrame(f) {
   view.frame = f;
+  noteNumbers(f);
   view.dirty = true;
   const sc = $('scrubber');
   if (!view.scrubbing) sc.value = String(f.tick);
@@ -379,6 +406,7 @@ function openLiveStream() {
     $('status').textContent = info.status || '';
     if (fresh) {  // a (new) world session: its colours, a fresh timeline and metrics
       view.configured = info.name;
+      view.seen = {};
       $('scrubber').min = '0';
       $('name').textContent = info.name;
       setupColours();
