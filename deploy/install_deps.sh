@@ -7,7 +7,7 @@ packages=(
   build-essential cmake git pkg-config
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
   libbox2d-dev libeigen3-dev libspdlog-dev catch2 libyaml-cpp-dev
-  libcli11-dev nlohmann-json3-dev libboost-dev
+  libcli11-dev nlohmann-json3-dev libboost-dev libzstd-dev
   g++-arm-linux-gnueabihf g++-aarch64-linux-gnu qemu-user file
   python3 python3-numpy python3-matplotlib python3-yaml
   iproute2 procps

@@ -20,6 +20,21 @@ target_link_libraries(swarm_run_layer
   PUBLIC swarm::robot_agent swarm::comm_model
   PRIVATE yaml-cpp swarm_warnings)
 
+# swarm::recording: recording.mcap, our MCAP writer and reader (swarm/world/mcap.h) and the
+# recording's channels, reader and CSV export (swarm/world/mcap_recording.h); no Box2D, no DDS.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_package(ZLIB REQUIRED)
+add_library(swarm_recording
+  src/mcap.cpp
+  src/mcap_recording.cpp
+)
+add_library(swarm::recording ALIAS swarm_recording)
+target_include_directories(swarm_recording PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(swarm_recording
+  PUBLIC swarm::robot_agent swarm::comm_model nlohmann_json::nlohmann_json
+  PRIVATE PkgConfig::ZSTD ZLIB::ZLIB swarm_warnings)
+
 # swarm::world_server: the Box2D world, sensor models, the tick loop, the run outputs.
 add_library(swarm_world_server
   src/world.cpp
@@ -33,7 +48,7 @@ target_include_directories(swarm_world_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 # Compiled into every executable that links the world core (see the file for why).
 target_sources(swarm_world_server INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src/box2d_timer.cpp)
 target_link_libraries(swarm_world_server
-  PUBLIC swarm::run_layer Threads::Threads
+  PUBLIC swarm::run_layer swarm::recording Threads::Threads
   PRIVATE box2d::box2d spdlog::spdlog swarm_warnings)
 
 # The world server executable: the DDS shell around the world core.
