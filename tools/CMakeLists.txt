@@ -1,7 +1,7 @@
 # The `swarm` command line (build/bin/swarm).
 find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)
-add_executable(swarm swarm_main.cpp experiment.cpp sweep.cpp launch.cpp)
+add_executable(swarm swarm_main.cpp experiment.cpp sweep.cpp launch.cpp export.cpp)
 # swarm launch starts these from its own directory.
 add_dependencies(swarm world_server comm_bridge robot_agent)
 target_link_libraries(swarm PRIVATE swarm::world_server CLI11::CLI11 yaml-cpp swarm_warnings)
@@ -36,3 +36,8 @@ if(NOT _swarm_python_run)
 endif()
 target_compile_definitions(swarm PRIVATE SWARM_PLOTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/plots"
                                          SWARM_PYTHON="${_swarm_python_run}")
+
+# build/bin/bench_recording: what recording.mcap costs (size, share of run time); figures in
+# docs/performance.md.
+add_executable(bench_recording bench_recording.cpp)
+target_link_libraries(bench_recording PRIVATE swarm::world_server CLI11::CLI11 swarm_warnings)

@@ -1,4 +1,5 @@
 #include "experiment.h"
+#include "export.h"
 
 #include "sweep.h"
 
@@ -994,7 +995,7 @@ void ExperimentCommands::add_to(CLI::App& app) {
       ->required();
   model_->allow_extras();
   render_ = app.add_subcommand("render", "Draw the arena of a recorded run at chosen times");
-  render_->add_option("run_dir", render_dir_, "Run directory (with recording.csv)")->required();
+  render_->add_option("run_dir", render_dir_, "Run directory (with recording.mcap)")->required();
   render_->add_option("--at", render_at_s_, "Simulated times to draw, s")
       ->required()
       ->expected(1, -1);
@@ -1026,7 +1027,9 @@ std::optional<int> ExperimentCommands::run() const {
     return run_python(args);
   }
   if (render_ && *render_) {
-    std::vector<std::string> args = {"render", render_dir_, "--at"};
+    const RenderRecording recording(render_dir_);  // recording.mcap exported to CSV
+    std::vector<std::string> args = {"render", render_dir_, "--recording-dir", recording.dir(),
+                                     "--at"};
     for (double t : render_at_s_) args.push_back(number_text(t));
     return run_python(args);
   }

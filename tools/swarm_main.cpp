@@ -23,6 +23,7 @@
 #include "swarm/world/simulation.h"
 #include "swarm/view/view_command.h"
 #include "experiment.h"
+#include "export.h"
 #include "launch.h"
 
 namespace fs = std::filesystem;
@@ -86,7 +87,8 @@ struct ScenarioArgs {
   }
 };
 
-int cmd_run(const ScenarioArgs& args, std::string out, int threads, bool record) {
+int cmd_run(const ScenarioArgs& args, std::string out, int threads, bool record,
+            bool record_csv) {
   const swarm::Scenario sc = args.load();
   if (out.empty()) {
     out = "runs/" + fs::path(args.path).stem().string() + "-seed" + std::to_string(sc.seed);
@@ -94,7 +96,8 @@ int cmd_run(const ScenarioArgs& args, std::string out, int threads, bool record)
   swarm::RunOptions opt;
   opt.out_dir = out;
   opt.threads = threads;
-  opt.record = record;
+  opt.record_mcap = record;
+  opt.record = record_csv;
   ProgressBar bar(fs::path(args.path).stem().string());
   opt.on_progress = [&](std::uint64_t d, std::uint64_t t) { bar.update(d, t); };
   const nlohmann::json s = swarm::run_in_process(sc, opt);
@@ -298,8 +301,12 @@ int main(int argc, char** argv) {
   run->add_option("--threads", threads, "Threads (results do not depend on it)")
       ->check(CLI::Range(1, 256));
   run->add_flag("--record", record,
-                "Also write recording.csv and recording_items.csv: every pose, state and item, "
-                "every tick");
+                "Also write recording.mcap: every pose, state, item and delivery, every tick "
+                "(docs/recordings.md; swarm export RUN_DIR --csv gives the CSV recording)");
+  bool record_csv = false;
+  run->add_flag("--record-csv", record_csv,
+                "Also write the CSV recording (recording.csv, recording_items.csv, ...) as the "
+                "run goes");
 
   ScenarioArgs check_args;
   std::optional<std::string> list_params;
@@ -340,6 +347,8 @@ int main(int argc, char** argv) {
   experiment_commands.add_to(app);
   swarm::LaunchCommand launch_command;
   launch_command.add_to(app);
+  swarm::ExportCommand export_command;
+  export_command.add_to(app);
   swarm::view::ViewCommand view_command;
   view_command.add_to(app);
 
@@ -347,8 +356,9 @@ int main(int argc, char** argv) {
   try {
     if (const auto rc = experiment_commands.run()) return *rc;
     if (const auto rc = launch_command.run()) return *rc;
+    if (const auto rc = export_command.run()) return *rc;
     if (const auto rc = view_command.run()) return *rc;
-    if (*run) return cmd_run(run_args, out, threads, record);
+    if (*run) return cmd_run(run_args, out, threads, record, record_csv);
     if (*check) {
       if (list_params) return cmd_list_params(*list_params);
       if (check_args.path.empty()) {

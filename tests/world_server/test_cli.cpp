@@ -98,7 +98,7 @@ TEST_CASE("swarm run writes the run directory with the summary fields", "[cli]")
                          "--set robots.count=12 --set robots.placement.radius_m=1 --out " + out);
   INFO(r.output);
   REQUIRE(r.code == 0);
-  for (const char* f : {"scenario.resolved.yaml", "summary.json", "timeseries.csv", "recording.csv"}) {
+  for (const char* f : {"scenario.resolved.yaml", "summary.json", "timeseries.csv", "recording.mcap"}) {
     REQUIRE(fs::exists(fs::path(out) / f));
   }
   std::ifstream in(fs::path(out) / "summary.json");

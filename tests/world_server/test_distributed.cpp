@@ -24,6 +24,7 @@
 #include "swarm/idl/participant_ids.h"
 #include "swarm/idl/shared_memory_ports.h"
 #include "swarm/idl/world_watch.h"
+#include "swarm/world/mcap_recording.h"
 #include "../support/processes.h"
 
 using namespace swarm_test;
@@ -143,14 +144,36 @@ TEST_CASE("swarm launch --duration S simulates S seconds, and --record writes sw
           "[distributed][parity][cli]") {
   Processes p(42);
   const std::string sc = p.write("short.yaml", small_scenario(3, 30.0));
-  const fs::path launched = p.launch(sc, "--duration 2.5 --record --seed 5");
-  const fs::path in_process = p.run_in_process(sc, "--duration 2.5 --record --seed 5");
+  const fs::path launched = p.launch(sc, "--duration 2.5 --record --record-csv --seed 5");
+  const fs::path in_process = p.run_in_process(sc, "--duration 2.5 --record --record-csv --seed 5");
   const auto s = read_json(launched / "summary.json");
   CHECK(s["ticks"] == 25);
   CHECK(s["sim_time_s"].get<double>() == Approx(2.5));
   CHECK(s["seed"] == 5);
   CHECK(s["trajectory_hash"] == read_json(in_process / "summary.json")["trajectory_hash"]);
   CHECK(slurp(launched / "recording.csv") == slurp(in_process / "recording.csv"));
+  // recording.mcap: the same poses, tick by tick, to the bit.
+  {
+    std::vector<std::vector<swarm::Pose>> poses[2];
+    int k = 0;
+    for (const fs::path& dir : {launched, in_process}) {
+      swarm::RecordingReader r((dir / "recording.mcap").string());
+      r.for_each_tick([&](const swarm::RecordedTick& t) { poses[k].push_back(t.poses); });
+      ++k;
+    }
+    REQUIRE(poses[0].size() == 26);
+    REQUIRE(poses[1].size() == 26);
+    for (std::size_t t = 0; t < poses[0].size(); ++t) {
+      REQUIRE(poses[0][t].size() == poses[1][t].size());
+      for (std::size_t i = 0; i < poses[0][t].size(); ++i) {
+        CHECK(poses[0][t][i].x_m == poses[1][t][i].x_m);
+        CHECK(poses[0][t][i].y_m == poses[1][t][i].y_m);
+        CHECK(poses[0][t][i].theta_rad == poses[1][t][i].theta_rad);
+      }
+    }
+    // ... and, the runs being the same run, the same file.
+    CHECK(slurp(launched / "recording.mcap") == slurp(in_process / "recording.mcap"));
+  }
   CHECK(slurp(launched / "scenario.resolved.yaml") == slurp(in_process / "scenario.resolved.yaml"));
   // An option of swarm run that has no meaning here is refused with the reason, before anything
   // starts.

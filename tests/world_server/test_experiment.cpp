@@ -367,5 +367,5 @@ TEST_CASE("swarm render draws a recorded run at the chosen times", "[experiment]
   }
   const Result none = swarm("render " + (dir.path / "nothing").string() + " --at 1");
   CHECK(none.code != 0);
-  CHECK_THAT(none.output, Catch::Contains("recording.csv not found"));
+  CHECK_THAT(none.output, Catch::Contains("recording.mcap not found"));
 }

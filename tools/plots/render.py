@@ -1,8 +1,9 @@
 """`swarm render RUN_DIR --at T [T ...]`: the arena of a recorded run at chosen times.
 
-Reads RUN_DIR/recording.csv (tick,time_s,robot,x_m,y_m,theta_rad,state,carrying),
-RUN_DIR/recording_items.csv (tick,item,source,x_m,y_m,carried) when present and
-RUN_DIR/scenario.resolved.yaml; writes RUN_DIR/render_t<T>.png for each time.
+Reads the CSV recording, recording.csv (tick,time_s,robot,x_m,y_m,theta_rad,state,carrying)
+and recording_items.csv (tick,item,source,x_m,y_m,carried) when present, from the recording
+directory (`swarm render` exports them from RUN_DIR/recording.mcap into a temporary one; default
+RUN_DIR), and RUN_DIR/scenario.resolved.yaml; writes RUN_DIR/render_t<T>.png for each time.
 """
 
 import math
@@ -67,9 +68,10 @@ def _state_colours(states):
     return colours
 
 
-def render(run_dir, times):
+def render(run_dir, times, recording_dir=None):
     """Draws the arena at each time in `times` (s); returns the PNG paths written."""
-    recording = os.path.join(run_dir, "recording.csv")
+    recording_dir = recording_dir or run_dir
+    recording = os.path.join(recording_dir, "recording.csv")
     if not os.path.exists(recording):
         raise SystemExit(f"error: {recording} not found (run with `swarm run ... --record`)")
     scenario = common.read_scenario(run_dir)
@@ -86,7 +88,7 @@ def render(run_dir, times):
     ticks = sorted(set(wanted.values()))
     frames, states = _read_frames(recording, ticks,
                                   ["robot", "x_m", "y_m", "theta_rad", "state", "carrying"])
-    items_path = os.path.join(run_dir, "recording_items.csv")
+    items_path = os.path.join(recording_dir, "recording_items.csv")
     items = {}
     if os.path.exists(items_path):
         items, _ = _read_frames(items_path, ticks, ["item", "source", "x_m", "y_m", "carried"])

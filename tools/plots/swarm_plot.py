@@ -37,6 +37,8 @@ def main(argv=None):
     r = sub.add_parser("render", help="draw the arena of a recorded run at chosen times")
     r.add_argument("run_dir", help="run directory (recording.csv, scenario.resolved.yaml)")
     r.add_argument("--at", type=float, nargs="+", required=True, help="simulated times, s")
+    r.add_argument("--recording-dir", help="directory of recording.csv and recording_items.csv "
+                   "(default RUN_DIR; `swarm render` exports them from recording.mcap)")
     m = sub.add_parser("model", help="run a study module's model (e.g. study2 DIR)")
     m.add_argument("study", help="module of this folder, e.g. study2")
     m.add_argument("args", nargs=argparse.REMAINDER, help="its arguments")
@@ -55,7 +57,7 @@ def main(argv=None):
     if args.command == "render":
         import render
 
-        for path in render.render(args.run_dir, args.at):
+        for path in render.render(args.run_dir, args.at, args.recording_dir):
             print(path)
         return 0
 

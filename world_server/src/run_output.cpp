@@ -49,7 +49,7 @@ void make_run_dir(const std::string& dir) {
   if (ec) throw std::runtime_error("cannot create run directory " + dir + ": " + ec.message());
 }
 
-RunRecorder::RunRecorder(const Scenario& scenario, std::string out_dir, bool record)
+RunRecorder::RunRecorder(const Scenario& scenario, std::string out_dir, RecordOptions record)
     : scenario_(scenario), out_dir_(std::move(out_dir)) {
   per_second_ = std::max<Tick>(1, static_cast<Tick>(std::llround(1.0 / scenario.dt_s)));
   if (auto controller = make_controller(scenario.controller.name)) {
@@ -76,7 +76,20 @@ RunRecorder::RunRecorder(const Scenario& scenario, std::string out_dir, bool rec
     for (const auto& c : m->columns()) timeseries_ << ',' << c;
   }
   timeseries_ << '\n';
-  if (record) {
+  if (record.mcap) {
+    RecordingInfo info;
+    info.scenario_yaml = to_yaml(scenario_);
+    info.seed = scenario_.seed;
+    info.dt_s = scenario_.dt_s;
+    info.robots = static_cast<std::size_t>(scenario_.robots.count);
+    info.controller = scenario_.controller.name;
+    info.telemetry = telemetry_spec_;
+    for (const auto& m : measures_) {
+      for (const auto& c : m->columns()) info.metric_columns.push_back(c);
+    }
+    mcap_ = std::make_unique<RecordingWriter>(out_dir_ + "/recording.mcap", info);
+  }
+  if (record.csv) {
     recording_ = open_out(out_dir_ + "/recording.csv");
     recording_ << "tick,time_s,robot,x_m,y_m,theta_rad,state,carrying\n";
     recording_items_ = open_out(out_dir_ + "/recording_items.csv");
@@ -157,6 +170,15 @@ void RunRecorder::observe(const World& world, const CommStats& comm,
       recording_telemetry_ << '\n';
     }
   }
+  if (mcap_) {
+    const Tick t = world.tick();
+    if (deliveries) mcap_->write_deliveries(t, *deliveries);
+    carrying_.resize(poses.size());
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      carrying_[i] = world.carried_item(static_cast<RobotId>(i)) >= 0 ? 1 : 0;
+    }
+    mcap_->write_tick(t, poses, telemetry, carrying_, world.items());
+  }
   last_poses_ = poses;
   if (world.tick() % per_second_ == 0) write_row(world.tick());
   ++ticks_seen_;
@@ -168,6 +190,20 @@ void RunRecorder::write_row(Tick tick) {
                 static_cast<unsigned long long>(tick));
   row_.assign(line);
   for (const auto& m : measures_) m->append_row(row_);
+  if (mcap_) {  // the measures' cells, after time_s and tick
+    cells_.clear();
+    std::string_view rest(row_);
+    for (int skip = 0; skip < 2; ++skip) {
+      const std::size_t comma = rest.find(',');
+      rest.remove_prefix(comma == std::string_view::npos ? rest.size() : comma + 1);
+    }
+    while (!rest.empty()) {
+      const std::size_t comma = rest.find(',');
+      cells_.push_back(rest.substr(0, comma));
+      rest.remove_prefix(comma == std::string_view::npos ? rest.size() : comma + 1);
+    }
+    mcap_->write_metrics(tick, cells_);
+  }
   row_ += '\n';
   if (timeseries_.is_open()) timeseries_ << row_;
 }
@@ -199,6 +235,7 @@ nlohmann::json RunRecorder::finish(double wall_time_s, const std::vector<Telemet
   s["ticks_without_deliveries"] = faults.ticks_without_deliveries;
   for (auto& [k, v] : extra.items()) s[k] = v;
   for (const auto& m : measures_) m->finish();
+  if (mcap_) mcap_->close();
   if (!out_dir_.empty()) {
     timeseries_.close();
     recording_.close();

@@ -72,7 +72,7 @@ class InProcessDriver : public TickDriver {
 
 nlohmann::json run_in_process(const Scenario& scenario, const RunOptions& options) {
   const auto start = std::chrono::steady_clock::now();
-  TickLoop loop(scenario, options.out_dir, options.record);
+  TickLoop loop(scenario, options.out_dir, RecordOptions{options.record_mcap, options.record});
   InProcessDriver driver(scenario, loop.world().robot_count(), options.threads, options);
   loop.run(driver);
   const double wall =

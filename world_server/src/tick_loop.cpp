@@ -5,7 +5,7 @@
 
 namespace swarm {
 
-TickLoop::TickLoop(const Scenario& scenario, const std::string& out_dir, bool record)
+TickLoop::TickLoop(const Scenario& scenario, const std::string& out_dir, RecordOptions record)
     : scenario_(scenario),
       world_(scenario),
       recorder_(scenario, out_dir, record),

@@ -111,7 +111,8 @@ struct Options {
   std::optional<std::uint64_t> seed;
   std::optional<double> duration_s;
   std::string out;
-  bool record = false;
+  bool record = false;      // recording.mcap
+  bool record_csv = false;  // the CSV recording
   std::optional<double> join_timeout_s;  // unset: idl::default_join_timeout_s()
   std::string log_file;
   idl::DdsOptions dds;
@@ -131,7 +132,7 @@ class DistributedWorld : public TickDriver {
       : scenario_(scenario),
         options_(options),
         session_(session),
-        loop_(scenario, options.out, options.record),
+        loop_(scenario, options.out, RecordOptions{options.record, options.record_csv}),
         n_(loop_.world().robot_count()),
         spec_(telemetry_spec(scenario)),
         agents_(n_, session, scenario.robots.spec.payload_bytes, scenario.clock.mode == "realtime",
@@ -592,8 +593,11 @@ int swarm::run_world_server(int argc, char** argv) {
   app.add_option("--duration", opt.duration_s, "Simulated duration in seconds");
   app.add_option("--out", opt.out, "Run directory to write");
   app.add_flag("--record", opt.record,
-               "Also write recording.csv and recording_items.csv: every pose, state and item, "
-               "every tick");
+               "Also write recording.mcap: every pose, state, item and delivery, every tick "
+               "(docs/recordings.md)");
+  app.add_flag("--record-csv", opt.record_csv,
+               "Also write the CSV recording (recording.csv, recording_items.csv, ...) as the "
+               "run goes");
   idl::add_dds_options(app, opt.dds, "--listen", "Address agents reach this server on");
   app.get_option("--lease")->description(
       "A robot whose agent sends no command for this long during a run is lost, s (the "

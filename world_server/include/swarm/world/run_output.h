@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "swarm/comm/comm_model.h"
+#include "swarm/world/mcap_recording.h"
 #include "swarm/world/measure.h"
 #include "swarm/world/world.h"
 
@@ -39,6 +40,12 @@ struct RunFaults {
   std::uint64_t ticks_without_deliveries = 0;  ///< ticks stepped without the bridge's deliveries
 };
 
+/// What a run records besides its metrics (both off by default).
+struct RecordOptions {
+  bool mcap = false;  ///< recording.mcap (docs/recordings.md): every pose, state, item, delivery
+  bool csv = false;   ///< the CSV recording (recording.csv, recording_items.csv, ...) as it goes
+};
+
 /// Writes the run directory of a run, in process or distributed: scenario.resolved.yaml,
 /// summary.json, timeseries.csv (time_s, tick, then each measure's columns, one row per
 /// simulated second), the measures' own files and, when recording, recording.csv,
@@ -50,7 +57,8 @@ class RunRecorder {
  public:
   /// `out_dir` empty: nothing is written, metrics are still kept. `record`: write the
   /// recording_*.csv files too.
-  RunRecorder(const Scenario& scenario, std::string out_dir, bool record);
+  /// `record.mcap`: write recording.mcap too.
+  RunRecorder(const Scenario& scenario, std::string out_dir, RecordOptions record);
   ~RunRecorder();
   RunRecorder(const RunRecorder&) = delete;
   RunRecorder& operator=(const RunRecorder&) = delete;
@@ -96,6 +104,9 @@ class RunRecorder {
   Tick ticks_seen_ = 0;
   Tick per_second_ = 10;
   std::string row_;  // scratch for a timeseries row
+  std::unique_ptr<RecordingWriter> mcap_;  // recording.mcap, when recording it
+  std::vector<std::uint8_t> carrying_;     // scratch: who holds an item
+  std::vector<std::string_view> cells_;    // scratch: a timeseries row's measure cells
 };
 
 /// Creates `dir` (and parents); throws std::runtime_error with the reason when it cannot.

@@ -15,7 +15,8 @@ namespace swarm {
 struct RunOptions {
   std::string out_dir;   ///< run directory to write; empty writes nothing
   int threads = 1;       ///< threads in all (>= 1); results do not depend on it
-  bool record = false;   ///< also write recording.csv and recording_items.csv (every tick)
+  bool record = false;   ///< also write the CSV recording (recording.csv, ...; every tick)
+  bool record_mcap = false;  ///< also write recording.mcap (docs/recordings.md)
   /// Called after each tick with (ticks done, ticks in all); may be empty.
   std::function<void(std::uint64_t, std::uint64_t)> on_progress;
 };

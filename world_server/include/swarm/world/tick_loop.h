@@ -40,8 +40,8 @@ class TickDriver {
 /// The world, the recorder and the deliveries in flight of one run.
 class TickLoop {
  public:
-  /// A run of `scenario` writing `out_dir` (empty: nothing), with recording.csv if `record`.
-  TickLoop(const Scenario& scenario, const std::string& out_dir, bool record);
+  /// A run of `scenario` writing `out_dir` (empty: nothing), recording what `record` says.
+  TickLoop(const Scenario& scenario, const std::string& out_dir, RecordOptions record);
 
   /// The world (read-only).
   const World& world() const { return world_; }
