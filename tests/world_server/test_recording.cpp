@@ -9,6 +9,7 @@
 #include <catch2/catch.hpp>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -135,6 +136,93 @@ TEST_CASE("our MCAP reader refuses damaged and unfinished files, saying what is 
     CHECK_THROWS_WITH(McapReader(path), Catch::Contains("not an MCAP file"));
   }
   CHECK_THROWS_WITH(McapReader((dir.path / "none.mcap").string()), Catch::Contains("cannot read"));
+}
+
+TEST_CASE("a tick written with RecordingWriter reads back with RecordingReader", "[recording]") {
+  TempDir dir;
+  const std::string path = (dir.path / "r.mcap").string();
+  RecordingInfo info;
+  info.seed = 5;
+  info.dt_s = 0.1;
+  info.robots = 3;
+  info.controller = "test";
+  info.telemetry.states = {"a", "b"};
+  info.telemetry.odometry = true;
+  info.telemetry.numbers = {{"n", 0, 10, 0, "m", "a number"}};
+  info.telemetry.lists = {{"l", 0, 9, 3, "", "a list"}};
+  info.metric_columns = {"c1", "c2"};
+  info.scenario_yaml = "seed: 5\n";
+  const std::vector<Pose> poses = {{1.0f / 3.0f, -2.5, 0.1}, {0.0, -0.0, 3.0}, {1e-9, 7.25, -1.0}};
+  std::vector<Telemetry> tel(3);
+  for (int i = 0; i < 3; ++i) {
+    tel[i].state = static_cast<std::uint16_t>(i % 2);
+    tel[i].has_odometry = i != 1;
+    tel[i].odometry_pose = {0.1234567, -2.0, 1.5};
+    tel[i].numbers = {i * 1.0 / 7.0};
+    tel[i].lists = {{i, 2 * i}};
+  }
+  std::vector<Item> items(2);
+  items[0].position = Vec2(1.5, -0.25);
+  items[0].id = 7;
+  items[0].source = 1;
+  items[1].position = Vec2(0.1, 0.2);
+  items[1].id = 9;
+  items[1].carried = true;
+  items[1].carrier = 2;
+  Deliveries d;
+  d.inbox.resize(3);
+  d.inbox[2].push_back(ReceivedMessage{1, 0.5123456789, -1.25, {0x00, 0xff, 0x10}});
+  d.inbox[2].push_back(ReceivedMessage{0, 0.7, 3.0, {}});
+  d.stats.delivered = 2;
+  d.stats.sent = 3;
+  {
+    RecordingWriter w(path, info);
+    w.write_tick(0, poses, tel, {0, 1, 0}, items);
+    w.write_deliveries(1, d);
+    w.write_tick(1, poses, tel, {0, 1, 0}, items);
+    w.write_metrics(1, {"0.5", "text"});
+    w.close();
+  }
+  RecordingReader r(path);
+  CHECK(r.info().seed == 5);
+  CHECK(r.info().telemetry.states == info.telemetry.states);
+  CHECK(r.info().telemetry.numbers[0].unit == "m");
+  CHECK(r.info().telemetry.lists[0].max_length == 3);
+  CHECK(r.info().metric_columns == info.metric_columns);
+  std::vector<RecordedTick> ticks;
+  r.for_each_tick([&](const RecordedTick& t) { ticks.push_back(t); });
+  REQUIRE(ticks.size() == 2);
+  for (const RecordedTick& t : ticks) {
+    REQUIRE(t.poses.size() == 3);
+    for (int i = 0; i < 3; ++i) {  // exact, -0.0 included
+      CHECK(std::memcmp(&t.poses[i], &poses[i], sizeof(Pose)) == 0);
+      CHECK(t.telemetry[i].state == tel[i].state);
+      CHECK(t.telemetry[i].has_odometry == tel[i].has_odometry);
+      CHECK(t.telemetry[i].numbers == tel[i].numbers);
+      CHECK(t.telemetry[i].lists == tel[i].lists);
+    }
+    CHECK(t.telemetry[0].odometry_pose.x_m == Approx(0.123457).margin(1e-12));  // to 1e-6
+    CHECK(t.carrying == std::vector<std::uint8_t>{0, 1, 0});
+    REQUIRE(t.items.size() == 2);
+    CHECK(t.items[0].position == items[0].position);
+    CHECK(t.items[1].carried);
+    CHECK(t.items[1].carrier == 2);
+    CHECK(t.items[0].id == 7);
+  }
+  CHECK_FALSE(ticks[0].has_deliveries);
+  REQUIRE(ticks[1].has_deliveries);
+  REQUIRE(ticks[1].deliveries.inbox.size() == 3);
+  REQUIRE(ticks[1].deliveries.inbox[2].size() == 2);
+  const ReceivedMessage& m = ticks[1].deliveries.inbox[2][0];
+  CHECK(m.sender == 1);
+  CHECK(m.range_m == Approx(0.512346).margin(1e-12));
+  CHECK(m.bearing_rad == -1.25);
+  CHECK(m.payload == std::vector<std::uint8_t>{0x00, 0xff, 0x10});
+  CHECK(ticks[1].deliveries.inbox[2][1].payload.empty());
+  CHECK(ticks[1].deliveries.stats.sent == 3);
+  CHECK(ticks[1].metrics["c1"] == 0.5);
+  CHECK(ticks[1].metrics["c2"] == "text");
+  CHECK(ticks[0].metrics.is_null());
 }
 
 TEST_CASE("recording.mcap holds every pose to the bit, every tick's state, items and metrics",

@@ -187,7 +187,7 @@ std::string deliveries_schema() {
           ",\"sender\":" + array_of("integer", "sending robot id") +
           ",\"range_m\":" + array_of("number", "measured range, m, to 1e-6") +
           ",\"bearing_rad\":" + array_of("number", "measured bearing in the receiver's frame, rad, to 1e-6") +
-          R"j(,"payload":{"type":"array","items":{"type":"array","items":{"type":"integer","minimum":0,"maximum":255}},"description":"bytes sent"})j"
+          R"j(,"payload":{"type":"array","items":{"type":"string","pattern":"^([0-9a-f]{2})*$"},"description":"bytes sent, in hex (two lower-case digits a byte)"})j"
           R"j(,"stats":{"type":"object","description":"what the comm model did in the routing tick","properties":{"sent":{"type":"integer"},"rejected_oversize":{"type":"integer"},"delivered":{"type":"integer"},"occluded":{"type":"integer"},"collided":{"type":"integer"},"dropped":{"type":"integer"}}})j",
       R"j(,"receiver","sender","range_m","bearing_rad","payload")j");
 }
@@ -302,14 +302,14 @@ void RecordingWriter::write_deliveries(Tick t, const Deliveries& d) {
   json_array(msg_, "sender", n, [&](std::size_t i) { json_integer(msg_, entries[i].m->sender); });
   json_array(msg_, "range_m", n, [&](std::size_t i) { json_fixed6(msg_, entries[i].m->range_m); });
   json_array(msg_, "bearing_rad", n, [&](std::size_t i) { json_fixed6(msg_, entries[i].m->bearing_rad); });
-  json_array(msg_, "payload", n, [&](std::size_t i) {
-    const auto& p = entries[i].m->payload;
-    msg_ += '[';
-    for (std::size_t k = 0; k < p.size(); ++k) {
-      if (k) msg_ += ',';
-      json_integer(msg_, p[k]);
+  json_array(msg_, "payload", n, [&](std::size_t i) {  // hex: 2 digits a byte, in order
+    static constexpr char kHex[] = "0123456789abcdef";
+    msg_ += '"';
+    for (const std::uint8_t b : entries[i].m->payload) {
+      msg_ += kHex[b >> 4];
+      msg_ += kHex[b & 15];
     }
-    msg_ += ']';
+    msg_ += '"';
   });
   const CommStats& s = d.stats;
   msg_ += ",\"stats\":{\"sent\":";
@@ -572,7 +572,17 @@ void RecordingReader::for_each_tick(const std::function<void(const RecordedTick&
         msg.sender = j["sender"][i].get<RobotId>();
         msg.range_m = j["range_m"][i].get<double>();
         msg.bearing_rad = j["bearing_rad"][i].get<double>();
-        msg.payload = j["payload"][i].get<std::vector<std::uint8_t>>();
+        const std::string hex = j["payload"][i].get<std::string>();
+        if (hex.size() % 2) throw std::runtime_error(mcap_path_ + ": a /deliveries payload of odd length");
+        msg.payload.resize(hex.size() / 2);
+        for (std::size_t b = 0; b < msg.payload.size(); ++b) {
+          unsigned v = 0;
+          const auto parsed = std::from_chars(hex.data() + 2 * b, hex.data() + 2 * b + 2, v, 16);
+          if (parsed.ec != std::errc() || parsed.ptr != hex.data() + 2 * b + 2) {
+            throw std::runtime_error(mcap_path_ + ": a /deliveries payload that is not hex");
+          }
+          msg.payload[b] = static_cast<std::uint8_t>(v);
+        }
         tick.deliveries.inbox[r].push_back(std::move(msg));
       }
       if (j.contains("stats")) {
