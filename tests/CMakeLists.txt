@@ -54,6 +54,9 @@ target_include_directories(test_distributed PRIVATE ${PROJECT_SOURCE_DIR}/idl/in
 # Study 2's parity test: the same processes, on DDS domain 43.
 add_dependencies(test_study2_distributed swarm world_server comm_bridge robot_agent)
 target_include_directories(test_study2_distributed PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
+# Study 3's parity test: the same processes, on DDS domain 29.
+add_dependencies(test_study3_distributed swarm world_server comm_bridge robot_agent)
+target_include_directories(test_study3_distributed PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 # A participant that tries to drive a robot it never joined for (test_distributed's impostor).
 find_package(CLI11 REQUIRED)
 add_executable(impostor support/impostor.cpp)

@@ -124,6 +124,16 @@ def _mean_series(series, key):
     return v.mean(axis=0), v.std(axis=0)
 
 
+def _errorbar(ax, xs, ms, sds, **kw):
+    """ax.errorbar, skipping a line with no finite mean (e.g. no run converged)."""
+    ms = np.array(ms, dtype=float)
+    if not np.isfinite(ms).any():
+        return False
+    sds = np.nan_to_num(np.array(sds, dtype=float))
+    ax.errorbar(xs, ms, yerr=sds, **kw)
+    return True
+
+
 # ---- foraging alone --------------------------------------------------------------------------
 
 def plot_foraging(runs, rows, written, skipped):
@@ -308,8 +318,8 @@ def plot_naming(runs, rows, written, skipped):
             sds.append(np.std(t) if t else np.nan)
             conv.append(f"{len(t)}/{len(rs)}")
         colour = common.SOURCE_COLOURS[gi % len(common.SOURCE_COLOURS)]
-        ax.errorbar(xs, ms, yerr=sds, marker="o", capsize=3, color=colour,
-                    label=f"{k[0]}, P_σ = {_fmt(k[1])}")
+        _errorbar(ax, xs, ms, sds, marker="o", capsize=3, color=colour,
+                  label=f"{k[0]}, P_σ = {_fmt(k[1])}")
         for x, m, c in zip(xs, ms, conv):
             if not math.isnan(m):
                 ax.annotate(c, (x, m), fontsize=6, xytext=(3, 3), textcoords="offset points")
@@ -317,7 +327,8 @@ def plot_naming(runs, rows, written, skipped):
     ax.set_xlabel("P_s")
     ax.set_ylabel("convergence time (s)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
     ax.set_title("Convergence time (mean ± std over converged runs; converged/runs)", fontsize=9)
     fig.tight_layout()
     _save(fig, runs.dir, "naming_convergence.png", written)
@@ -374,15 +385,16 @@ def plot_category(runs, rows, written, skipped):
             err.append((np.mean(e) if e else np.nan, np.std(e) if e else np.nan))
             rad.append((np.mean(rr) if rr else np.nan, np.std(rr) if rr else np.nan))
         for ax, data in zip(axes, (conv, err, rad)):
-            ax.errorbar(xs, [d[0] for d in data], yerr=[d[1] for d in data], marker="o",
-                        capsize=3, color=c, label=f"r0 = {_fmt(r0)} m")
+            _errorbar(ax, xs, [d[0] for d in data], [d[1] for d in data], marker="o",
+                      capsize=3, color=c, label=f"r0 = {_fmt(r0)} m")
     for ax, lab in zip(axes, ("convergence time (s)", "final centre error (m)",
                               "final radius (m)")):
         ax.set_xscale("log")
         ax.set_xlabel("P_s")
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    if axes[1].get_legend_handles_labels()[0]:
+        axes[1].legend(fontsize=7)
     fig.suptitle("Category game against P_s (mean ± std; centre error and radius per source)",
                  fontsize=9)
     fig.tight_layout()
