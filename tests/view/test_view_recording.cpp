@@ -29,6 +29,9 @@ const std::string& recorded_run() {
     RunOptions opt;
     opt.out_dir = d.string();
     opt.record = true;
+#ifdef SWARM_VIEW_MCAP
+    opt.record_mcap = true;
+#endif
     run_in_process(sc, opt);
     return d.string();
   }();
@@ -190,3 +193,30 @@ TEST_CASE("a live viewer keeps the last frames of the session it follows", "[vie
   CHECK_FALSE(live.ticks());
   CHECK(live.timeseries().rows.empty());
 }
+
+#ifdef SWARM_VIEW_MCAP
+TEST_CASE("recording.mcap gives the viewer the frames the CSV recording gives", "[view]") {
+  const RemoveRun remove;
+  const auto mcap = open_mcap_recording(recorded_run());
+  const CsvRecording csv(recorded_run());
+  REQUIRE(mcap->ticks() == csv.ticks());
+  CHECK(mcap->info()->telemetry.states == csv.info()->telemetry.states);
+  for (Tick t = csv.ticks()->first; t <= csv.ticks()->second; ++t) {
+    const auto a = mcap->frame(t);
+    const auto b = csv.frame(t);
+    REQUIRE(a->x_m.size() == b->x_m.size());
+    for (std::size_t r = 0; r < a->x_m.size(); ++r) {
+      CHECK(a->x_m[r] == Approx(b->x_m[r]).margin(2e-6));
+      CHECK(a->y_m[r] == Approx(b->y_m[r]).margin(2e-6));
+      CHECK(a->theta_rad[r] == Approx(b->theta_rad[r]).margin(2e-6));
+      CHECK(a->state[r] == b->state[r]);
+      CHECK(a->carrying[r] == b->carrying[r]);
+    }
+    CHECK(a->messages == b->messages);
+    CHECK(a->items.size() == b->items.size());
+  }
+  CHECK(mcap->timeseries().rows.size() == csv.timeseries().rows.size());
+  // With both present, the viewer reads recording.mcap.
+  CHECK(dynamic_cast<const CsvRecording*>(open_recording(recorded_run()).get()) == nullptr);
+}
+#endif

@@ -15,5 +15,5 @@ target_compile_definitions(swarm_view PRIVATE SWARM_VIEW_WEB_DIR="${CMAKE_CURREN
 # recording.mcap through the run layer's MCAP reader, where the tree has it.
 if(EXISTS ${PROJECT_SOURCE_DIR}/world_server/include/swarm/world/mcap_recording.h)
   target_sources(swarm_view PRIVATE src/mcap_source.cpp)
-  target_compile_definitions(swarm_view PRIVATE SWARM_VIEW_MCAP)
+  target_compile_definitions(swarm_view PUBLIC SWARM_VIEW_MCAP)  # tests check it too
 endif()

@@ -105,8 +105,8 @@ CsvRecording::CsvRecording(const std::string& run_dir) {
   }
   if (!fs::exists(dir / "recording.csv")) {
     throw std::runtime_error("no recording in " + run_dir +
-                             " (recording.csv: run with `swarm run ... --record` or `swarm "
-                             "launch ... --record`)");
+                             " (recording.mcap or recording.csv: run with `swarm run ... "
+                             "--record` or `swarm launch ... --record`)");
   }
   info_.scenario = load_scenario(scenario_path.string());
   info_.telemetry = telemetry_spec(info_.scenario);

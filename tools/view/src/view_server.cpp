@@ -69,6 +69,12 @@ class ViewServer::Impl {
                                " (no index.html; set SWARM_VIEW_WEB to tools/view/web)");
     }
     if (!server_.set_mount_point("/", web)) throw std::runtime_error("cannot serve " + web);
+    // SO_REUSEADDR only: cpp-httplib's default adds SO_REUSEPORT, with which a second viewer
+    // on a --port in use binds it too and the two share its connections.
+    server_.set_socket_options([](socket_t sock) {
+      int yes = 1;
+      ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    });
     server_.set_file_extension_and_mimetype_mapping("js", "text/javascript");
     server_.Get("/api/info", [this](const httplib::Request&, httplib::Response& res) {
       nlohmann::json j = info_json(source_);
