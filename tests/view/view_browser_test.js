@@ -331,7 +331,11 @@ async function live() {
   process.kill(viewer.pid, 'SIGTERM');
   const vcode = await viewer.exited;
   check(vcode === 0, `swarm view --live exits 0 on SIGTERM (${vcode})`);
-  const left = fs.readdirSync('/dev/shm').filter((n) => n.includes(`swarmsim_domain${domain}_`) || n.includes(`fastrtps_port${7400 + 1000 * Number(domain)}`));
+  const base = 7400 + 1000 * Number(domain);  // the domain's RTPS ports: base .. base + 999
+  const left = fs.readdirSync('/dev/shm').filter((n) => {
+    const port = n.match(/^fastrtps_port(\d+)/);
+    return n.includes(`swarmsim_domain${domain}_`) || (port && Number(port[1]) >= base && Number(port[1]) < base + 1000);
+  });
   check(left.length === 0, `nothing of domain ${domain} is left in /dev/shm (${left.join(' ')})`);
 }
 

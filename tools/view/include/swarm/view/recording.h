@@ -1,7 +1,7 @@
 #pragma once
-// What the viewer shows of a run, whatever it comes from: a recorded run directory (today's CSV
-// files; an MCAP reader implements the same interface) or a distributed run followed live over
-// DDS. Free of DDS and of the web server, so the readers are tested on their own.
+// What the viewer shows of a run, whatever it comes from: a recorded run directory
+// (recording.mcap or the CSV recording) or a distributed run followed live over DDS. Free of
+// DDS and of the web server, so the readers are tested on their own.
 
 #include <cstdint>
 #include <memory>

@@ -4,6 +4,8 @@
 // page by server-sent events.
 
 #include <CLI/CLI.hpp>
+#include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 
