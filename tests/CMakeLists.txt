@@ -84,13 +84,13 @@ add_dependencies(test_plugins plugin_robot_agent plugin_world_server comm_bridge
 target_include_directories(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/idl/include
   ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
-# ---- swarm view ---------------------------------------------------------------------------------
-# The viewer's frame sources (tests/view/test_*.cpp), and its end-to-end tests in Debian's
-# chromium driven by playwright-core (node, tests/view/view_browser_test.js): a replay, and a
 # The recording tests run build/bin/swarm (run, export) and, when deploy/install_deps.sh has
 # installed it, the MCAP reference reader (tests/mcap_reader, node).
 add_dependencies(test_recording swarm)
 
+# ---- swarm view ---------------------------------------------------------------------------------
+# The viewer's frame sources (tests/view/test_*.cpp), and its end-to-end tests in Debian's
+# chromium driven by playwright-core (node, tests/view/view_browser_test.js): a replay, and a
 # live 10-agent launch on DDS domain SWARM_VIEW_LIVE_DOMAIN (29, used by no other test; the
 # domains 68-70 first meant for it are past kMaxDomainId = 57: their RTPS ports would pass
 # 65535). Skipped (exit 77, saying why) where node, chromium or node_modules/playwright-core is
