@@ -249,12 +249,14 @@ async function replay() {
   check(msgs > 0 && changed > 0, `${msgs} messages delivered at tick ${t1} are drawn as lines (${changed} sampled values changed)`);
 
   // Play: time advances; pause: it stops.
-  await page.selectOption('#speed', '2');
+  // At 1x (10 ticks/s) the 49 ticks left take 4.9 s: a loaded machine's late timers do not run
+  // the playback to its end.
+  await page.selectOption('#speed', '1');
   await page.click('#play');
   await sleep(1500);
   await page.click('#play');
   const t2 = await pageTick(page);
-  check(t2 > t1 + 10 && t2 < info.last_tick, `play at 2x advanced from tick ${t1} to ${t2} in 1.5 s`);
+  check(t2 > t1 + 5 && t2 < info.last_tick, `play at 1x advanced from tick ${t1} to ${t2} in 1.5 s`);
   await sleep(500);
   check(await pageTick(page) === t2, 'pause holds the frame');
   const rowsShown = await page.evaluate(() => document.querySelectorAll('#metrics .metric').length);
