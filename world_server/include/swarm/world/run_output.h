@@ -55,9 +55,8 @@ struct RecordOptions {
 /// general ones and the scenario's `measures`.
 class RunRecorder {
  public:
-  /// `out_dir` empty: nothing is written, metrics are still kept. `record`: write the
-  /// recording_*.csv files too.
-  /// `record.mcap`: write recording.mcap too.
+  /// `out_dir` empty: nothing is written, metrics are still kept. `record.csv`: write the
+  /// recording_*.csv files too; `record.mcap`: write recording.mcap (docs/recordings.md).
   RunRecorder(const Scenario& scenario, std::string out_dir, RecordOptions record);
   ~RunRecorder();
   RunRecorder(const RunRecorder&) = delete;
