@@ -225,7 +225,7 @@ def plot_naming(runs, rows, written, skipped):
     ax.set_xticklabels([f"{g}\nP_σ = {_fmt(p)}" for g, p in keys], fontsize=8)
     ax.set_ylim(0, 1.1)
     ax.set_ylabel("share of converged runs")
-    ax.legend(fontsize=7, ncol=4, loc="upper left")
+    ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.22))
     ax.set_title("Outcome of the naming games (w_e, w_f: O selected source, X the other)",
                  fontsize=9)
     fig.tight_layout()
