@@ -9,6 +9,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "swarm/comm/comm_model.h"
@@ -58,6 +59,9 @@ class RunRecorder {
   /// `out_dir` empty: nothing is written, metrics are still kept. `record.csv`: write the
   /// recording_*.csv files too; `record.mcap`: write recording.mcap (docs/recordings.md).
   RunRecorder(const Scenario& scenario, std::string out_dir, RecordOptions record);
+  /// As before RecordOptions: `record` writes the CSV recording (recording_*.csv) only.
+  RunRecorder(const Scenario& scenario, std::string out_dir, bool record)
+      : RunRecorder(scenario, std::move(out_dir), RecordOptions{false, record}) {}
   ~RunRecorder();
   RunRecorder(const RunRecorder&) = delete;
   RunRecorder& operator=(const RunRecorder&) = delete;
