@@ -36,6 +36,7 @@ class LinkBody : public Body {
       throw std::runtime_error("--link " + uri_ + ": expected serial:PATH or udp:HOST:PORT");
     }
     heard_ = Clock::now();
+    serial_ = uri_.rfind("serial:", 0) == 0;
   }
 
   BodyEvent wait(int timeout_ms) override {
@@ -52,6 +53,10 @@ class LinkBody : public Body {
         continue;
       }
       const auto now = Clock::now();
+      // A serial line that is open and unbroken counts as a gateway there (it answers hellos
+      // only once the run's configuration is in, which can take a large launch a minute);
+      // over UDP only a message does.
+      if (serial_) heard_ = now;
       if (!configured_ && now - last_hello_ > std::chrono::milliseconds(500)) {
         wire::Hello h{who_.robot_id, who_.robot_kind, who_.controller, who_.params_hash, session_};
         link_->send(wire::Message{0, 0, h});
@@ -174,6 +179,7 @@ class LinkBody : public Body {
   std::uint64_t params_hash_ = 0;
   std::uint32_t robot_id_ = 0;
   bool configured_ = false;
+  bool serial_ = false;  // a serial line (else UDP)
   std::vector<std::uint8_t> last_command_;
   Clock::time_point heard_, last_hello_{}, last_ready_{}, last_open_report_{};
 };

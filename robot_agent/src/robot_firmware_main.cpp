@@ -33,7 +33,9 @@ int main(int argc, char** argv) {
   app.add_option("--controller", who.controller, "The controller it must run (default: the run's)");
   app.add_option("--params-hash", params_hash_hex,
                  "Hex hash of the parameters it expects (default: the run's)");
-  app.add_option("--give-up-after", give_up_s, "Exit (4) after this long without a gateway, s")
+  app.add_option("--give-up-after", give_up_s,
+                 "Exit (4) after this long without a gateway (UDP: no message; serial: the line "
+                 "gone, as a pty whose gateway exited), s")
       ->capture_default_str();
   app.add_option("--fault-corrupt-at-tick", faults.corrupt_at_tick,
                  "Fault injection: at this tick, also send one message of each kind of bad input");
