@@ -91,14 +91,13 @@ add_dependencies(test_recording swarm)
 # ---- swarm view ---------------------------------------------------------------------------------
 # The viewer's frame sources (tests/view/test_*.cpp), and its end-to-end tests in Debian's
 # chromium driven by playwright-core (node, tests/view/view_browser_test.js): a replay, and a
-# live 10-agent launch on DDS domain SWARM_VIEW_LIVE_DOMAIN (29, used by no other test; the
-# domains 68-70 first meant for it are past kMaxDomainId = 57: their RTPS ports would pass
-# 65535). Skipped (exit 77, saying why) where node, chromium or node_modules/playwright-core is
+# live 10-agent launch on DDS domain SWARM_VIEW_LIVE_DOMAIN (28, used by no other test; 29 is
+# study 3's parity test). Skipped (exit 77, saying why) where node, chromium or node_modules/playwright-core is
 # missing. Screenshots and logs: <build>/test_artefacts/view/.
 swarm_add_tests(view)
 add_dependencies(test_view_recording swarm world_server comm_bridge robot_agent)
 set(SWARM_VIEW_ARTEFACTS ${CMAKE_BINARY_DIR}/test_artefacts/view)
-set(SWARM_VIEW_LIVE_DOMAIN 29)
+set(SWARM_VIEW_LIVE_DOMAIN 28)
 add_test(NAME "view/replays a recording in a browser: robots at their poses, scrubber, play"
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/view/run_browser_test.sh replay $<TARGET_FILE:swarm>
           ${PROJECT_SOURCE_DIR} ${SWARM_VIEW_ARTEFACTS})
