@@ -91,7 +91,7 @@ TEST_CASE("the chunks K/N of --only partition the runs, in run-id order, the sam
   CHECK_FALSE(fs::exists(out));  // --dry-run writes nothing
 }
 
-TEST_CASE("--only takes run ids too, and refuses unknown ids and impossible chunks", "[sweep]") {
+TEST_CASE("the run selection takes run ids too, and refuses unknown ids and impossible chunks", "[sweep]") {
   TempDir dir;
   const std::string file = dir.write("e.yaml", swarm_test::small_sweep_text());
   const fs::path out = dir.path / "out";
@@ -323,7 +323,7 @@ TEST_CASE("a run that another command is running is left to it, not run twice",
   swarm_test::check_same_results(local_sweep(dir, file), out, kRuns);
 }
 
-TEST_CASE("--emit and --merge refuse what they cannot do, before anything runs", "[sweep]") {
+TEST_CASE("emit and merge refuse what they cannot do, before anything runs", "[sweep]") {
   TempDir dir;
   const std::string file = dir.write("e.yaml", swarm_test::small_sweep_text());
   const fs::path out = dir.path / "out";
