@@ -218,8 +218,9 @@ TEST_CASE("nss_naming: robots start knowing the nest from their start pose, unle
   blind.init(context(1, {{"game", "none"}, {"nest_known_at_start", false}}));
   CHECK(c.needs_true_pose());
   CHECK_FALSE(blind.needs_true_pose());
-  // Start at (1, 0) facing +y: the nest at the world origin is 1 m to the robot's right, i.e.
-  // at (0, -1) in the odometric frame (x forward, y left at the start).
+  // Start at (1, 0) facing +y: the nest at the world origin is 1 m to the robot's left (facing
+  // +y, -x is on the left), i.e. at (0, 1) in the odometric frame (x forward, y left at the
+  // start).
   SensorFrame f = frame(1, 0);
   f.has_true_pose = true;
   f.true_pose = Pose{1.0, 0.0, kPi / 2};
@@ -227,7 +228,7 @@ TEST_CASE("nss_naming: robots start knowing the nest from their start pose, unle
   const Belief nest = c.agent().memory().belief(Area::kNest);
   REQUIRE(nest.known());
   CHECK(nest.position.x() == Approx(0.0).margin(1e-9));
-  CHECK(nest.position.y() == Approx(-1.0));
+  CHECK(nest.position.y() == Approx(1.0));
   blind.step(frame(1, 0));
   CHECK_FALSE(blind.agent().memory().knows(Area::kNest));
 }
