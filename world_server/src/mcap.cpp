@@ -135,6 +135,32 @@ class Cursor {
   const std::function<void(const std::string&)>& fail_;
 };
 
+/// Reads a Schema or Channel record (op, then its body in `r`) into the maps; false for any
+/// other record. Both appear in the summary and in the data section alike.
+bool read_definition(std::uint8_t op, Cursor& r, std::map<std::uint16_t, McapSchema>& schemas,
+                     std::map<std::uint16_t, McapChannel>& channels) {
+  if (op == kSchema) {
+    McapSchema sc;
+    sc.id = r.u16();
+    sc.name = r.string();
+    sc.encoding = r.string();
+    sc.data = r.string();
+    schemas[sc.id] = sc;
+    return true;
+  }
+  if (op == kChannel) {
+    McapChannel ch;
+    ch.id = r.u16();
+    ch.schema_id = r.u16();
+    ch.topic = r.string();
+    ch.message_encoding = r.string();
+    ch.metadata = r.map();
+    channels[ch.id] = ch;
+    return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 // ---- Writer -----------------------------------------------------------------------------------
@@ -463,22 +489,8 @@ McapReader::McapReader(const std::string& path) : path_(path) {
   while (!s.done()) {
     const std::uint8_t op = s.u8();
     Cursor r(s.bytes64(), fail_fn);
-    if (op == kSchema) {
-      McapSchema sc;
-      sc.id = r.u16();
-      sc.name = r.string();
-      sc.encoding = r.string();
-      sc.data = r.string();
-      schemas_[sc.id] = sc;
-    } else if (op == kChannel) {
-      McapChannel ch;
-      ch.id = r.u16();
-      ch.schema_id = r.u16();
-      ch.topic = r.string();
-      ch.message_encoding = r.string();
-      ch.metadata = r.map();
-      channels_[ch.id] = ch;
-    } else if (op == kStatistics) {
+    if (read_definition(op, r, schemas_, channels_)) continue;
+    if (op == kStatistics) {
       r.u64();
       r.u16();
       r.u32();
@@ -596,22 +608,8 @@ void McapReader::walk_records(std::string_view records,
   while (!c.done()) {
     const std::uint8_t op = c.u8();
     Cursor r(c.bytes64(), fail_fn);
-    if (op == kSchema) {
-      McapSchema sc;
-      sc.id = r.u16();
-      sc.name = r.string();
-      sc.encoding = r.string();
-      sc.data = r.string();
-      schemas_[sc.id] = sc;
-    } else if (op == kChannel) {
-      McapChannel ch;
-      ch.id = r.u16();
-      ch.schema_id = r.u16();
-      ch.topic = r.string();
-      ch.message_encoding = r.string();
-      ch.metadata = r.map();
-      channels_[ch.id] = ch;
-    } else if (op == kMessage) {
+    if (read_definition(op, r, schemas_, channels_)) continue;
+    if (op == kMessage) {
       McapMessage m;
       m.channel_id = r.u16();
       m.sequence = r.u32();
