@@ -85,6 +85,51 @@ def read_scenario(run_dir):
         return yaml.load(f, Loader=_YAML_LOADER) or {}
 
 
+class Results:
+    """The ok runs of an experiment directory (results.csv) and what the plots read of them.
+
+    `rows`: the runs whose status is ok (all of them without a status column); `excluded`: how
+    many others there were. The study modules derive their own views from this one.
+    """
+
+    def __init__(self, exp_dir):
+        self.dir = exp_dir
+        self.columns, rows = read_results(exp_dir)
+        self.rows = [r for r in rows if r.get("status", "ok") == "ok"]
+        self.excluded = len(rows) - len(self.rows)
+        self._scenarios = {}
+
+    def value(self, row, name):
+        """A numeric cell, NaN when missing."""
+        return to_float(row.get(name))
+
+    def values(self, row, base):
+        """A list of summary.json as columns base_0, base_1, ... (trailing empty cells dropped)."""
+        out = []
+        while f"{base}_{len(out)}" in self.columns:
+            out.append(to_float(row.get(f"{base}_{len(out)}")))
+        while out and math.isnan(out[-1]):
+            out.pop()
+        return out
+
+    def run_dir(self, row):
+        return os.path.join(self.dir, "runs", row["run_id"])
+
+    def scenario(self, row):
+        """The run's resolved scenario (cached)."""
+        key = row["run_id"]
+        if key not in self._scenarios:
+            self._scenarios[key] = read_scenario(self.run_dir(row))
+        return self._scenarios[key]
+
+    def param(self, row, name, default=None):
+        """A controller parameter of the run: its grid column, else its resolved scenario."""
+        col = "controller.params." + name
+        if col in self.columns and row.get(col, "") != "":
+            return row[col]
+        return (self.scenario(row).get("controller", {}) or {}).get("params", {}).get(name, default)
+
+
 def nest_of(scenario):
     """(centre (x, y), radius) of the nest, m."""
     nest = scenario.get("nest", {}) or {}

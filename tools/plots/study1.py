@@ -31,16 +31,12 @@ SWITCHES_CAP = 4000        # points per panel of the switch scatter
 MAX_ROWS = 4               # panel rows per figure; more groups go to further figures
 
 
-class Experiment:
+class Experiment(common.Results):
     """results.csv of an experiment directory, with its grouping."""
 
     def __init__(self, exp_dir):
-        self.dir = exp_dir
-        self.columns, all_rows = common.read_results(exp_dir)
+        super().__init__(exp_dir)
         self.plan = common.read_plan(exp_dir)
-        has_status = "status" in self.columns
-        self.rows = [r for r in all_rows if not has_status or r.get("status") == "ok"]
-        self.excluded = len(all_rows) - len(self.rows)
         if self.plan.get("condition_columns") is not None:
             cond = [c for c in self.plan["condition_columns"] if c in self.columns]
         else:
@@ -51,7 +47,6 @@ class Experiment:
         self.group_cols = [c for c in cond if c not in (self.mech_col, self.x_col)]
         self.mechanisms = _unique(r.get(self.mech_col, "") for r in self.rows) if self.mech_col else [""]
         self.groups = _unique(self.group_key(r) for r in self.rows)
-        self._scenarios = {}
 
     def group_key(self, row):
         """The values of the grouping columns of a run."""
@@ -65,29 +60,6 @@ class Experiment:
 
     def mech(self, row):
         return row.get(self.mech_col, "") if self.mech_col else ""
-
-    def value(self, row, name):
-        """A numeric cell, NaN when missing."""
-        return common.to_float(row.get(name))
-
-    def values(self, row, base):
-        """A list of summary.json as columns base_0, base_1, ... (trailing empty cells dropped)."""
-        out = []
-        while f"{base}_{len(out)}" in self.columns:
-            out.append(common.to_float(row.get(f"{base}_{len(out)}")))
-        while out and math.isnan(out[-1]):
-            out.pop()
-        return out
-
-    def run_dir(self, row):
-        return os.path.join(self.dir, "runs", row["run_id"])
-
-    def scenario(self, row):
-        """The run's resolved scenario (cached)."""
-        key = row["run_id"]
-        if key not in self._scenarios:
-            self._scenarios[key] = common.read_scenario(self.run_dir(row))
-        return self._scenarios[key]
 
     def selection(self, group=None, mech=None):
         """The runs of one group and mechanism (None: any)."""

@@ -57,47 +57,17 @@ SOURCE_COL = "sources[{}].rate_per_s"
 TS_RUNS_CAP = 200
 
 
-class Runs:
+class Runs(common.Results):
     """The ok runs of an experiment directory and their condition columns."""
 
     def __init__(self, exp_dir):
-        self.dir = exp_dir
-        self.columns, rows = common.read_results(exp_dir)
+        super().__init__(exp_dir)
         self.plan = common.read_plan(exp_dir)
-        self.rows = [r for r in rows if r.get("status", "ok") == "ok"]
-        self.excluded = len(rows) - len(self.rows)
         cond = self.plan.get("condition_columns")
         if cond is None:
             end = self.columns.index("seed") if "seed" in self.columns else 1
             cond = self.columns[1:end]
         self.cond = [c for c in cond if c in self.columns]
-        self._scen = {}
-
-    def value(self, row, name):
-        return common.to_float(row.get(name))
-
-    def values(self, row, base):
-        out = []
-        while f"{base}_{len(out)}" in self.columns:
-            out.append(common.to_float(row.get(f"{base}_{len(out)}")))
-        while out and math.isnan(out[-1]):
-            out.pop()
-        return out
-
-    def run_dir(self, row):
-        return os.path.join(self.dir, "runs", row["run_id"])
-
-    def scenario(self, row):
-        key = row["run_id"]
-        if key not in self._scen:
-            self._scen[key] = common.read_scenario(self.run_dir(row))
-        return self._scen[key]
-
-    def param(self, row, name, default=None):
-        col = "controller.params." + name
-        if col in self.columns and row.get(col, "") != "":
-            return row[col]
-        return (self.scenario(row).get("controller", {}) or {}).get("params", {}).get(name, default)
 
     def distances(self, row):
         return [round(d, 3) for d in common.source_distances(self.scenario(row))]

@@ -48,41 +48,11 @@ OUTCOME_COLOURS = {"OO": "#2b8a3e", "OX": "#74b816", "XO": "#f59f00", "XX": "#c9
 TS_RUNS_CAP = 200
 
 
-class Runs:
+class Runs(common.Results):
     """The ok runs of an experiment directory."""
 
     def __init__(self, exp_dir):
-        self.dir = exp_dir
-        self.columns, rows = common.read_results(exp_dir)
-        self.rows = [r for r in rows if r.get("status", "ok") == "ok"]
-        self.excluded = len(rows) - len(self.rows)
-        self._scen = {}
-
-    def value(self, row, name):
-        return common.to_float(row.get(name))
-
-    def values(self, row, base):
-        out = []
-        while f"{base}_{len(out)}" in self.columns:
-            out.append(common.to_float(row.get(f"{base}_{len(out)}")))
-        while out and math.isnan(out[-1]):
-            out.pop()
-        return out
-
-    def run_dir(self, row):
-        return os.path.join(self.dir, "runs", row["run_id"])
-
-    def scenario(self, row):
-        key = row["run_id"]
-        if key not in self._scen:
-            self._scen[key] = common.read_scenario(self.run_dir(row))
-        return self._scen[key]
-
-    def param(self, row, name, default=None):
-        col = "controller.params." + name
-        if col in self.columns and row.get(col, "") != "":
-            return row[col]
-        return (self.scenario(row).get("controller", {}) or {}).get("params", {}).get(name, default)
+        super().__init__(exp_dir)
 
     def timeseries(self, row):
         return common.read_table(os.path.join(self.run_dir(row), "timeseries.csv"))
