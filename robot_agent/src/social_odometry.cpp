@@ -233,10 +233,8 @@ AreaCrossings SocialOdometryMemory::observe_ground(GroundColour ground, const Ve
 SocialOdometryMemory::Contact& SocialOdometryMemory::perceive(RobotId id) {
   auto it = std::lower_bound(contacts_.begin(), contacts_.end(), id,
                              [](const Contact& c, RobotId v) { return c.id < v; });
+  // receive() has dropped the encounters that ended: a neighbour not found starts a new one.
   if (it == contacts_.end() || it->id != id) it = contacts_.insert(it, Contact{id, step_, 0});
-  if (step_ - it->last_seen > static_cast<std::uint64_t>(encounter_gap_steps_)) {
-    it->aggregated = 0;  // unperceived for longer than the gap: a new encounter
-  }
   it->last_seen = step_;
   return *it;
 }
