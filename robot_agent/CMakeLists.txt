@@ -13,6 +13,7 @@ add_library(swarm_robot_agent
   src/social_odometry_agent.cpp
   src/social_odometry_navigation_controller.cpp
   src/social_odometry_items_controller.cpp
+  src/nest_interactions.cpp
   src/nss_foraging_controller.cpp
   src/naming_game.cpp
   src/nss_naming_controller.cpp

@@ -46,15 +46,18 @@ std::vector<ParamSpec> NssForagingController::parameters() const {
   p.push_back(number_param("p_abandon", 0.001, 0.0, 1.0, "",
                            "P_L per step: a committed robot forgets its source"));
   p.push_back(number_param("p_recruit", 0.02, 0.0, 1.0, "",
-                           "P_R per step in the nest with a source answer: an uncommitted robot adopts it"));
+                           "P_R per committed neighbour heard per step in the nest: an uncommitted robot adopts its source"));
   p.push_back(number_param("p_inhibit", 0.02, 0.0, 1.0, "",
-                           "P_I per step in the nest with another source's answer: a committed robot forgets its own"));
+                           "P_I per neighbour of another source heard per step in the nest: a committed robot forgets its own"));
   p.push_back(choice_param("force", "none", {"none", "uncommitted", "committed_perfect"},
                            "baselines: never remember a source, or know nest and perfect_source always"));
   p.push_back(integer_param("perfect_source", 0, 0, 63, "",
                             "with force committed_perfect: index of the source the robots know"));
   p.push_back(number_param("same_source_radius_m", 2.0, 0.0, 100.0, "m",
                            "a received source estimate this close to one's own is the same source"));
+  p.push_back(integer_param("answer_memory_steps", 20, 0, 100000, "steps",
+                            "a neighbour's source answer stands for its broadcast this long "
+                            "(recruitment and cross-inhibition, nest_interactions.h)"));
   p.push_back(number_param("grab_reach_m", 0.06, 0.0, 1.0, "m",
                            "grab when an item centre is within robot radius + this"));
   p.push_back(integer_param("pickup_retries", 3, 1, 1000, "",
@@ -86,8 +89,8 @@ void NssForagingController::init(const ControllerContext& context) {
   };
   p_go_home_ = probability("p_go_home");
   p_abandon_ = probability("p_abandon");
-  p_recruit_ = probability("p_recruit");
-  p_inhibit_ = probability("p_inhibit");
+  nest_params_.p_recruit = probability("p_recruit");
+  nest_params_.p_inhibit = probability("p_inhibit");
   const std::string force = params.at("force").get<std::string>();
   if (force == "none") {
     force_ = Force::kNone;
@@ -98,11 +101,12 @@ void NssForagingController::init(const ControllerContext& context) {
   } else {
     throw std::invalid_argument(prefix + "force must be one of none, uncommitted, committed_perfect");
   }
-  same_source_radius_m_ = params.at("same_source_radius_m").get<double>();
+  nest_params_.same_source_radius_m = params.at("same_source_radius_m").get<double>();
+  nest_params_.memory_steps = params.at("answer_memory_steps").get<int>();
   grab_reach_m_ = params.at("grab_reach_m").get<double>();
   pickup_retries_ = params.at("pickup_retries").get<int>();
   pickup_patience_steps_ = params.at("pickup_patience_steps").get<int>();
-  if (!(same_source_radius_m_ >= 0.0) || !(grab_reach_m_ >= 0.0) || pickup_retries_ < 1) {
+  if (!(nest_params_.same_source_radius_m >= 0.0) || !(grab_reach_m_ >= 0.0) || pickup_retries_ < 1) {
     throw std::invalid_argument(prefix +
                                 "same_source_radius_m, grab_reach_m >= 0 and pickup_retries >= 1");
   }
@@ -120,6 +124,7 @@ void NssForagingController::init(const ControllerContext& context) {
 
 void NssForagingController::reset() {
   agent_.reset();
+  nest_.reset();
   state_ = State::kExplore;
   inhibited_ = grab_pending_ = has_target_ = has_failed_ = saw_items_ = false;
   failures_ = pickup_steps_ = 0;
@@ -141,74 +146,6 @@ Vec2 NssForagingController::blobs_mean(const SensorFrame& frame) const {
   return sum / static_cast<double>(frame.blobs.size());
 }
 
-SourceAnswerSort sort_source_answers(const SensorFrame& frame, bool use_answers,
-                                     bool is_committed, const Belief& own,
-                                     const Pose& pose_at_send, double same_source_radius_m,
-                                     double p_recruit, double p_inhibit, Rng& rng,
-                                     std::vector<ReceivedMessage>& out) {
-  SourceAnswerSort result;
-  const bool in_nest = frame.ground == GroundColour::kBlack;
-  const auto self = static_cast<std::uint16_t>(frame.robot_id & 0xffffu);
-  int candidate = -1;  // uncommitted in the nest: the first source answer (index in out)
-  bool other_source = false;
-  std::vector<std::uint8_t> call;
-  SocialMessage m;
-  for (const ReceivedMessage& r : frame.messages) {
-    if (!decode_social_message(r.payload, m) || !m.has_answer || m.area != Area::kSource ||
-        m.target != self) {
-      out.push_back(r);
-      continue;
-    }
-    bool use = false;
-    if (use_answers) {
-      if (!is_committed) {
-        if (in_nest && candidate < 0) {
-          candidate = static_cast<int>(out.size());
-          out.push_back(r);  // kept only if the recruitment draw succeeds
-          continue;
-        }
-      } else {
-        const Vec2 p = to_odometric(pose_at_send, receive_area(m.shared, r.range_m, r.bearing_rad));
-        if ((p - own.position).norm() <= same_source_radius_m) {
-          use = true;
-        } else if (in_nest) {
-          other_source = true;
-        }
-      }
-    }
-    if (use) {
-      out.push_back(r);
-    } else if (m.needs != 0) {  // keep the call, drop the answer
-      SocialMessage only_call;
-      only_call.needs = m.needs;
-      encode_social_message(only_call, call);
-      out.push_back(r);
-      out.back().payload = call;
-    }
-  }
-  if (candidate >= 0) {
-    result.recruitment_draw = true;
-    if (uniform01(rng) < p_recruit) {
-      result.recruited = true;
-    } else {
-      ReceivedMessage& r = out[static_cast<std::size_t>(candidate)];
-      decode_social_message(r.payload, m);
-      SocialMessage only_call;
-      only_call.needs = m.needs;
-      if (m.needs != 0) {
-        encode_social_message(only_call, r.payload);
-      } else {
-        r.payload.clear();  // not a social message any more: ignored
-      }
-    }
-  }
-  if (other_source) {
-    result.inhibition_draw = true;
-    result.inhibited = uniform01(rng) < p_inhibit;
-  }
-  return result;
-}
-
 void NssForagingController::sort_messages(const SensorFrame& frame) {
   // Every field but the messages is the frame's; source answers are sorted (header comment, 1).
   sorted_.robot_id = frame.robot_id;
@@ -227,13 +164,16 @@ void NssForagingController::sort_messages(const SensorFrame& frame) {
   if (force_ == Force::kCommittedPerfect) return;  // the oracle; no messages are read
 
   // Messages were measured at the previous tick: the pose before this frame's odometry.
-  const SourceAnswerSort s = sort_source_answers(
-      frame, force_ == Force::kNone, committed(), agent_.memory().belief(Area::kSource),
-      agent_.pose(), same_source_radius_m_, p_recruit_, p_inhibit_, agent_.rng(),
-      sorted_.messages);
-  if (s.recruitment_draw) ++recruitment_draws_;
-  if (s.inhibition_draw) ++inhibition_draws_;
-  if (s.inhibited) {
+  const NestDecision d =
+      nest_.sort(frame, force_ == Force::kNone, committed(), agent_.memory().belief(Area::kSource),
+                 agent_.pose(), nest_params_, agent_.rng(), sorted_.messages);
+  recruitment_draws_ += static_cast<std::uint64_t>(d.recruitment_draws);
+  inhibition_draws_ += static_cast<std::uint64_t>(d.inhibition_draws);
+  if (d.recruited) {
+    agent_.memory().set(Area::kSource, d.adopted);  // aggregated as an answer would be
+    ++recruitments_;
+  }
+  if (d.inhibited) {
     ++inhibitions_;
     inhibited_ = true;
   }
@@ -321,10 +261,8 @@ void NssForagingController::update_state(const SensorFrame& frame) {
 }
 
 ActuatorCommand NssForagingController::step(const SensorFrame& frame) {
-  const bool was_committed = committed();
   sort_messages(frame);
   agent_.begin_step(sorted_);
-  if (force_ == Force::kNone && !was_committed && committed()) ++recruitments_;  // the one source answer kept
   SocialOdometryMemory& memory = agent_.memory();
   const bool holding = frame.gripper_holding;
   const bool perfect = force_ == Force::kCommittedPerfect;

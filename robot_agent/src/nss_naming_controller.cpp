@@ -3,7 +3,6 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "swarm/control/nss_foraging_controller.h"
 #include "swarm/control/odometry.h"
 
 namespace swarm {
@@ -86,15 +85,18 @@ std::vector<ParamSpec> NssNamingController::parameters() const {
   p.push_back(number_param("r0_m", 0.3, 0.001, 100.0, "m",
                            "category game: radius of a new category"));
   p.push_back(number_param("p_recruit", 0.7, 0.0, 1.0, "",
-                           "P_rho per step in the nest with a source answer: an uncommitted robot adopts it"));
+                           "P_rho per committed neighbour heard per step in the nest: an uncommitted robot adopts its source"));
   p.push_back(number_param("p_inhibit", 0.7, 0.0, 1.0, "",
-                           "P_sigma per step in the nest with another source's answer: a committed robot forgets its own"));
+                           "P_sigma per neighbour of another source heard per step in the nest: a committed robot forgets its own"));
   p.push_back(number_param("p_go_home", 0.001, 0.0, 1.0, "",
                            "per step: an uncommitted explorer knowing the nest heads home"));
   p.push_back(number_param("blind_s", 200.0, 0.0, 1e9, "s",
                            "first seconds: walk only, no messages, no source sensing"));
   p.push_back(number_param("same_source_radius_m", 2.0, 0.0, 100.0, "m",
                            "a received source estimate this close to one's own is the same source"));
+  p.push_back(integer_param("answer_memory_steps", 20, 0, 100000, "steps",
+                            "a neighbour's source answer stands for its broadcast this long "
+                            "(recruitment and cross-inhibition, nest_interactions.h)"));
   p.push_back(choice_param("force", "none", {"none", "committed", "exploring"},
                            "topology experiment: locked populations (see force_split) or all exploring"));
   p.push_back(integer_param("force_split", 25, 0, 1000000, "",
@@ -136,8 +138,8 @@ void NssNamingController::init(const ControllerContext& context) {
     return p;
   };
   p_speak_ = probability("p_speak");
-  p_recruit_ = probability("p_recruit");
-  p_inhibit_ = probability("p_inhibit");
+  nest_params_.p_recruit = probability("p_recruit");
+  nest_params_.p_inhibit = probability("p_inhibit");
   p_go_home_ = probability("p_go_home");
   const std::string game = params.at("game").get<std::string>();
   if (game == "none") {
@@ -165,8 +167,10 @@ void NssNamingController::init(const ControllerContext& context) {
   nest_known_at_start_ = params.at("nest_known_at_start").get<bool>();
   r0_m_ = params.at("r0_m").get<double>();
   blind_s_ = params.at("blind_s").get<double>();
-  same_source_radius_m_ = params.at("same_source_radius_m").get<double>();
-  if (!(r0_m_ > 0.0) || !(blind_s_ >= 0.0) || !(same_source_radius_m_ >= 0.0) || force_split_ < 0) {
+  nest_params_.same_source_radius_m = params.at("same_source_radius_m").get<double>();
+  nest_params_.memory_steps = params.at("answer_memory_steps").get<int>();
+  if (!(r0_m_ > 0.0) || !(blind_s_ >= 0.0) || !(nest_params_.same_source_radius_m >= 0.0) ||
+      force_split_ < 0) {
     throw std::invalid_argument(prefix +
                                 "r0_m > 0, blind_s >= 0, same_source_radius_m >= 0, force_split >= 0");
   }
@@ -192,6 +196,7 @@ void NssNamingController::init(const ControllerContext& context) {
 
 void NssNamingController::reset() {
   agent_.reset();
+  nest_.reset();
   state_ = State::kExplore;
   cross_direction_rad_ = 0.0;
   started_ = false;
@@ -357,10 +362,11 @@ ActuatorCommand NssNamingController::step(const SensorFrame& frame) {
   bool inhibited = false;
   const bool was_committed = committed();
   if (!blind && !oracle && force_ != Force::kExploring) {
-    const SourceAnswerSort s = sort_source_answers(
-        frame, true, was_committed, agent_.memory().belief(Area::kSource), agent_.pose(),
-        same_source_radius_m_, p_recruit_, p_inhibit_, agent_.rng(), sorted_.messages);
-    inhibited = s.inhibited;
+    const NestDecision d =
+        nest_.sort(frame, true, was_committed, agent_.memory().belief(Area::kSource),
+                   agent_.pose(), nest_params_, agent_.rng(), sorted_.messages);
+    if (d.recruited) agent_.memory().set(Area::kSource, d.adopted);  // as an answer would be
+    inhibited = d.inhibited;
   }
   // Words are heard before the core integrates this frame's odometry (they were measured at
   // the previous pose, as answers are).

@@ -104,26 +104,35 @@ TEST_CASE("nss_foraging is registered and declares P_G, P_L, P_R, P_I and force 
   CHECK(c->default_measures() == std::vector<std::string>{"nss_foraging"});
 }
 
-TEST_CASE("recruitment fires only in the nest, once per step with a source answer, at P_R",
+TEST_CASE("recruitment: in the nest, one draw at P_R per committed neighbour heard; the first "
+          "success adopts that neighbour's source",
           "[nss]") {
   const double p = 0.3;
   const std::uint64_t trials = 3000;
-  std::uint64_t committed_in_nest = 0, draws = 0;
+  std::uint64_t committed_in_nest = 0, draws = 0, first = 0, second = 0;
   for (std::uint64_t t = 0; t < trials; ++t) {
     auto c = make(1000 + t, {{"p_recruit", p}, {"p_abandon", 0.0}});
     SensorFrame f = frame(0, GroundColour::kBlack);
-    f.messages = {source_answer(3, 4.0), source_answer(5, 4.2)};  // two answers: one draw
+    f.messages = {source_answer(3, 4.0), source_answer(5, 4.2)};  // two committed neighbours
     c->step(f);
     draws += c->recruitment_draws();
     committed_in_nest += c->committed();
     if (c->committed()) {
-      // The adopted estimate is the first answer's, in the odometric frame.
-      CHECK(c->agent().memory().belief(Area::kSource).position.x() == Approx(4.0).margin(0.01));
+      // The adopted estimate is the recruiter's, in the odometric frame.
+      const double x = c->agent().memory().belief(Area::kSource).position.x();
+      first += std::abs(x - 4.0) < 0.01;
+      second += std::abs(x - 4.2) < 0.01;
+      CHECK(c->recruitment_draws() == (std::abs(x - 4.0) < 0.01 ? 1u : 2u));
+    } else {
+      CHECK(c->recruitment_draws() == 2);
     }
     CHECK(c->recruitments() == static_cast<std::uint64_t>(c->committed()));
   }
-  CHECK(draws == trials);
-  check_binomial(committed_in_nest, trials, p);
+  CHECK(first + second == committed_in_nest);
+  check_binomial(first, trials, p);
+  check_binomial(second, trials, (1.0 - p) * p);
+  check_binomial(committed_in_nest, trials, 1.0 - (1.0 - p) * (1.0 - p));
+  CHECK(draws == 2 * trials - first);
 
   // Outside the nest the same answers never recruit, and no draw is made.
   for (std::uint64_t t = 0; t < 500; ++t) {
@@ -136,7 +145,46 @@ TEST_CASE("recruitment fires only in the nest, once per step with a source answe
   }
 }
 
-TEST_CASE("cross-inhibition fires only in the nest, for another source's answer, at P_I",
+TEST_CASE("a neighbour's source answer stands for answer_memory_steps steps, on the steps it is "
+          "heard",
+          "[nss]") {
+  // P_R 0 counts the draws without recruiting. The answer arrives at tick 0; the neighbour then
+  // only calls (a 1-byte message), and is not heard at tick 3.
+  auto c = make(3, {{"p_recruit", 0.0}, {"answer_memory_steps", 5}});
+  SocialMessage call;
+  call.needs = kNeedNest;
+  ReceivedMessage heard;
+  heard.sender = 3;
+  heard.range_m = 0.5;
+  encode_social_message(call, heard.payload);
+  std::vector<std::uint64_t> draws;
+  for (Tick k = 0; k <= 8; ++k) {
+    SensorFrame f = frame(k, GroundColour::kBlack);
+    if (k == 0) f.messages = {source_answer(3, 4.0)};
+    if (k != 0 && k != 3) f.messages = {heard};
+    c->step(f);
+    draws.push_back(c->recruitment_draws());
+  }
+  // Ticks 0..5 are within 5 steps of the answer; tick 3 has no message from it.
+  CHECK(draws == std::vector<std::uint64_t>{1, 2, 3, 3, 4, 5, 5, 5, 5});
+  CHECK_FALSE(c->committed());
+
+  // A later answer from the same neighbour renews it; outside the nest nothing is drawn.
+  auto d = make(4, {{"p_recruit", 0.0}, {"answer_memory_steps", 1}});
+  SensorFrame out = frame(0, GroundColour::kWhite);
+  out.messages = {source_answer(3, 4.0)};
+  d->step(out);
+  CHECK(d->recruitment_draws() == 0);
+  SensorFrame in = frame(1, GroundColour::kBlack);
+  in.messages = {heard};
+  d->step(in);  // 1 step after the answer: it stands
+  CHECK(d->recruitment_draws() == 1);
+  in.tick = 2;
+  d->step(in);  // 2 steps after: gone
+  CHECK(d->recruitment_draws() == 1);
+}
+
+TEST_CASE("cross-inhibition fires only in the nest, at P_I per neighbour of another source heard",
           "[nss]") {
   const double p = 0.25;
   const std::uint64_t trials = 3000;
@@ -154,6 +202,21 @@ TEST_CASE("cross-inhibition fires only in the nest, for another source's answer,
   }
   CHECK(draws == trials);
   check_binomial(inhibited, trials, p);
+
+  // Two neighbours of other sources: two draws (one when the first succeeds).
+  inhibited = draws = 0;
+  for (std::uint64_t t = 0; t < trials; ++t) {
+    auto c = make(30000 + t, {{"p_inhibit", p}, {"p_abandon", 0.0}});
+    discover(*c, 0, 0.6);
+    SensorFrame f = frame(1, GroundColour::kBlack);
+    f.messages = {source_answer(3, 9.0), source_answer(5, 12.0)};
+    c->step(f);
+    draws += c->inhibition_draws();
+    inhibited += !c->committed();
+  }
+  check_binomial(inhibited, trials, 1.0 - (1.0 - p) * (1.0 - p));
+  CHECK(draws >= trials);
+  CHECK(draws <= 2 * trials);
 
   for (std::uint64_t t = 0; t < 300; ++t) {
     // Outside the nest: no draw, committed; an answer about its own source: aggregated, no draw.

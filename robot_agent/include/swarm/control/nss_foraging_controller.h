@@ -23,15 +23,16 @@
 // same_source_radius_m of its own source estimate or not (robots never know source identities).
 //
 // Per step (Delta t = 0.1 s), in this order:
-// 1. Source answers addressed to this robot are sorted before aggregation:
-//    - an uncommitted robot in the nest (ground black in this frame) with at least one source
-//      answer: one recruitment draw, P_R = p_recruit; on success it adopts the first of them
-//      (committed), else it ignores them all. Outside the nest it ignores them (no draw);
-//    - a committed robot: answers about its own source are aggregated (WA); answers about another
-//      source are ignored for aggregation and, in the nest, a step with at least one of them is
-//      one cross-inhibition draw, P_I = p_inhibit; on success the robot forgets its source.
-//    Nest answers are always aggregated. Ignored answers keep their call (the robot still
-//    answers the sender).
+// 1. Source answers addressed to this robot are sorted before aggregation, and recruitment
+//    (P_R = p_recruit) and cross-inhibition (P_I = p_inhibit) drawn in the nest, as
+//    swarm/control/nest_interactions.h says: a neighbour's source answer stands for its
+//    broadcast for answer_memory_steps; in the nest, every committed neighbour heard in the step
+//    is one recruitment draw for an uncommitted robot (the first success adopts that
+//    neighbour's source: committed), and every neighbour of another source one
+//    cross-inhibition draw for a committed robot (a success: it forgets its source). A
+//    committed robot aggregates (WA) the answers about its own source; other source answers are
+//    ignored for aggregation. Nest answers are always aggregated. Ignored answers keep their
+//    call (the robot still answers the sender).
 // 2. Odometry, ground sensor (the nest is stored on leaving it, mean of entry and exit).
 // 3. A committed robot abandons its source with probability P_L = p_abandon (forgets it, goes
 //    to the nest, keeping any item it carries).
@@ -64,7 +65,8 @@
 //
 // Parameters: the navigation ones (spec 2; rho defaults to 0.5 here, the correlated walk of
 // spec 4), arrival_radius_m, communicate, and p_go_home, p_abandon, p_recruit, p_inhibit,
-// force, perfect_source, same_source_radius_m, grab_reach_m, pickup_retries (see parameters()).
+// force, perfect_source, same_source_radius_m, answer_memory_steps, grab_reach_m, pickup_retries
+// (see parameters()).
 
 #include <cstdint>
 #include <nlohmann/json.hpp>
@@ -72,29 +74,10 @@
 #include <vector>
 
 #include "swarm/control/controller.h"
+#include "swarm/control/nest_interactions.h"
 #include "swarm/control/social_odometry_agent.h"
 
 namespace swarm {
-
-/// What sort_source_answers() decided in one step.
-struct SourceAnswerSort {
-  bool recruitment_draw = false;  ///< uncommitted, in the nest, with a source answer: one draw
-  bool recruited = false;         ///< that draw succeeded: the first source answer is kept
-  bool inhibition_draw = false;   ///< committed, in the nest, another source's answer: one draw
-  bool inhibited = false;         ///< that draw succeeded: the robot should forget its source
-};
-/// Step 1 of this file's header comment, for any controller on the social odometry handshake:
-/// copies `frame`'s messages into `out` (appended) with the source answers addressed to this
-/// robot sorted for recruitment (P_R = p_recruit) and cross-inhibition (P_I = p_inhibit), at
-/// most one draw of each from `rng`, recruitment first. `use_answers` false: every source answer
-/// is dropped (its call kept). `own` is the robot's source estimate and `pose_at_send` its
-/// odometric pose when the messages were measured (the previous tick); the nest is a black
-/// ground in `frame`.
-SourceAnswerSort sort_source_answers(const SensorFrame& frame, bool use_answers,
-                                     bool is_committed, const Belief& own,
-                                     const Pose& pose_at_send, double same_source_radius_m,
-                                     double p_recruit, double p_inhibit, Rng& rng,
-                                     std::vector<ReceivedMessage>& out);
 
 /// Study 2's PFSM (spec 4) with social odometry (WA) for the nest and one source.
 class NssForagingController : public Controller {
@@ -132,11 +115,11 @@ class NssForagingController : public Controller {
   bool committed() const { return agent_.memory().knows(Area::kSource); }
   /// The forced mode.
   Force force() const { return force_; }
-  /// Steps in which a recruitment draw was made (uncommitted, in the nest, a source answer).
+  /// Recruitment draws made (uncommitted, in the nest: one per committed neighbour heard).
   std::uint64_t recruitment_draws() const { return recruitment_draws_; }
   /// Recruitment draws that succeeded.
   std::uint64_t recruitments() const { return recruitments_; }
-  /// Steps in which a cross-inhibition draw was made (committed, in the nest, another source).
+  /// Cross-inhibition draws made (committed, in the nest: one per neighbour of another source).
   std::uint64_t inhibition_draws() const { return inhibition_draws_; }
   /// Cross-inhibition draws that succeeded.
   std::uint64_t inhibitions() const { return inhibitions_; }
@@ -159,10 +142,9 @@ class NssForagingController : public Controller {
   SocialOdometryAgent agent_;
   double p_go_home_ = 0.001;
   double p_abandon_ = 0.001;
-  double p_recruit_ = 0.02;
-  double p_inhibit_ = 0.02;
   Force force_ = Force::kNone;
-  double same_source_radius_m_ = 2.0;
+  NestInteractions nest_;
+  NestInteractionParams nest_params_;
   double grab_reach_m_ = 0.06;
   int pickup_retries_ = 3;
   int pickup_patience_steps_ = 30;

@@ -18,7 +18,7 @@
 //              the nest: forget it, explore.
 //   in_nest    random walk until out of the nest; then committed: to_source, else explore.
 // Recruitment (P_rho = p_recruit) and cross-inhibition (P_sigma = p_inhibit) in the nest are
-// study 2's rules on the same handshake (sort_source_answers, nss_foraging_controller.h);
+// study 2's rules on the same handshake (swarm/control/nest_interactions.h);
 // abandonment is 0. During the first blind_s seconds (tick * dt < blind_s) the robot only walks:
 // it sends nothing, reads no message and does not see sources (grey reads as white); it does
 // see the nest.
@@ -62,6 +62,7 @@
 #include <vector>
 
 #include "swarm/control/controller.h"
+#include "swarm/control/nest_interactions.h"
 #include "swarm/control/naming_game.h"
 #include "swarm/control/social_odometry_agent.h"
 
@@ -147,12 +148,11 @@ class NssNamingController : public Controller {
   Force force_ = Force::kNone;
   int force_split_ = 25;
   double p_go_home_ = 0.001;
-  double p_recruit_ = 0.7;
-  double p_inhibit_ = 0.7;
   double p_speak_ = 0.001;
   double r0_m_ = 0.3;
   double blind_s_ = 200.0;
-  double same_source_radius_m_ = 2.0;
+  NestInteractions nest_;
+  NestInteractionParams nest_params_{0.7, 0.7};
   bool nest_known_at_start_ = true;
   bool started_ = false;  // the first step has run
 

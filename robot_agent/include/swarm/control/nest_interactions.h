@@ -1,0 +1,82 @@
+#pragma once
+// Recruitment and cross-inhibition in the nest on the social odometry handshake (spec sections
+// 4 and 5), shared by every controller that has them (nss_foraging, nss_naming).
+//
+// The spec's robots broadcast their source estimate continuously; an uncommitted robot in the
+// nest "receiving the source of a committed robot" is recruited with probability P_R, a robot
+// committed to source i "receiving a message from a robot committed to source j != i" is
+// inhibited with probability P_I. On the handshake (swarm/control/social_odometry.h) a robot
+// answers one (caller, area) pair per step, so a given neighbour's source answer reaches a given
+// robot only every few steps (every third step, measured, with a single committed neighbour in a
+// study-2 nest; less often the more robots call). Drawing only on the steps that carry an
+// answer would divide P_R and P_I by that factor, and by more in a crowded nest.
+// So the content of an answer and the contact are kept apart:
+// - every source answer addressed to this robot (in or out of the nest) is kept as that
+//   neighbour's source, in this robot's odometric frame, with its confidence;
+// - it stands for what the neighbour broadcasts for `memory_steps` steps after it arrived (a
+//   later answer from the same neighbour replaces it);
+// - in each step in the nest (ground black), every neighbour heard in this step (a message from
+//   it is in the frame) whose source stands is one message received from a committed robot:
+//   - uncommitted: one recruitment draw per such neighbour, in sender id order; the first
+//     success adopts that neighbour's source (position and confidence) and ends the draws;
+//   - committed: one cross-inhibition draw per such neighbour whose source lies farther than
+//     same_source_radius_m from the robot's own estimate (another source; robots never know
+//     source identities); a success makes the robot forget its source.
+// Draws per neighbour heard make both rates grow with the number of committed robots met, the
+// mass action of the honeybee model (recruitment ~ P_R N_U N_i, inhibition ~ P_I N_i N_j).
+// Aggregation is unchanged: a committed robot aggregates the answers about its own source; the
+// other source answers addressed to it, and every source answer to an uncommitted robot, are
+// taken off the frame (their calls are kept: the robot still answers the sender).
+
+#include <cstdint>
+#include <vector>
+
+#include "swarm/control/social_odometry.h"
+#include "swarm/robot/random.h"
+#include "swarm/robot/types.h"
+
+namespace swarm {
+
+/// What NestInteractions::sort() decided in one step.
+struct NestDecision {
+  int recruitment_draws = 0;  ///< uncommitted, in the nest: one per committed neighbour heard
+  bool recruited = false;     ///< a recruitment draw succeeded: adopt `adopted`
+  Belief adopted;             ///< the recruiting neighbour's source (odometric frame)
+  int inhibition_draws = 0;   ///< committed, in the nest: one per neighbour of another source
+  bool inhibited = false;     ///< an inhibition draw succeeded: forget the source
+};
+
+/// The parameters of the nest interactions.
+struct NestInteractionParams {
+  double p_recruit = 0.02;             ///< P_R per committed neighbour heard per step
+  double p_inhibit = 0.02;             ///< P_I per neighbour of another source heard per step
+  double same_source_radius_m = 2.0;   ///< a source this close to one's own is the same, m
+  int memory_steps = 20;               ///< steps a neighbour's source answer stands
+};
+
+/// One robot's view of its neighbours' sources and the draws of the file comment.
+class NestInteractions {
+ public:
+  /// Forgets every neighbour's source.
+  void reset();
+  /// One step (call once per step, before aggregation). Appends `frame`'s messages to `out`
+  /// with the source answers sorted as in the file comment. `use_answers` false: every source
+  /// answer is taken off and nothing is drawn. `own` is the robot's source estimate and
+  /// `pose_at_send` its odometric pose when the messages were measured (the previous tick).
+  NestDecision sort(const SensorFrame& frame, bool use_answers, bool is_committed,
+                    const Belief& own, const Pose& pose_at_send,
+                    const NestInteractionParams& params, Rng& rng,
+                    std::vector<ReceivedMessage>& out);
+
+ private:
+  struct Known {
+    RobotId sender = 0;
+    Belief source;               // odometric frame of this robot
+    std::uint64_t answered = 0;  // step of the answer
+  };
+  std::vector<Known> known_;  // sorted by sender
+  std::uint64_t step_ = 0;
+  std::vector<RobotId> heard_;
+};
+
+}  // namespace swarm
