@@ -232,3 +232,60 @@ TEST_CASE("nss_naming: robots start knowing the nest from their start pose, unle
   blind.step(frame(1, 0));
   CHECK_FALSE(blind.agent().memory().knows(Area::kNest));
 }
+
+TEST_CASE("nss_naming: in the nest a committed neighbour's source recruits at P_rho, another "
+          "source's inhibits at P_sigma (nest_interactions.h)",
+          "[nss_naming]") {
+  // A source answer from `sender` to robot 0 placing the source at (x, 0): sender 0.1 m ahead.
+  auto answer = [](RobotId sender, double x) {
+    SocialMessage m;
+    m.has_answer = true;
+    m.area = Area::kSource;
+    m.target = 0;
+    m.shared.distance_m = x - 0.1;
+    m.shared.alpha_rad = kPi;
+    m.confidence = 1.0;
+    ReceivedMessage r;
+    r.sender = sender;
+    r.range_m = 0.1;
+    r.bearing_rad = 0.0;
+    encode_social_message(m, r.payload);
+    return r;
+  };
+  const std::uint64_t trials = 2000;
+  const double p = 0.4;
+  std::uint64_t recruited = 0, inhibited = 0, tried = 0;
+  for (std::uint64_t t = 0; t < trials; ++t) {
+    NssNamingController c;
+    ControllerContext ctx = context(0, {{"game", "none"}, {"p_recruit", p}, {"p_inhibit", p}});
+    ctx.run_seed = 100 + t;
+    c.init(ctx);
+    SensorFrame f = frame(0, 2500, GroundColour::kBlack);  // after the blind walk, in the nest
+    f.messages = {answer(5, 2.5)};
+    c.step(f);
+    recruited += c.committed();
+    CHECK(c.recruitments() == static_cast<std::uint64_t>(c.committed()));
+    if (!c.committed()) continue;
+    CHECK(c.agent().memory().belief(Area::kSource).position.x() == Approx(2.5).margin(0.01));
+    ++tried;
+    SensorFrame g = frame(0, 2501, GroundColour::kBlack);
+    g.messages = {answer(6, -2.5)};  // 5 m from its own: the other source
+    c.step(g);
+    inhibited += !c.committed();
+    CHECK(c.inhibitions() == static_cast<std::uint64_t>(!c.committed()));
+  }
+  auto within = [](std::uint64_t k, std::uint64_t n, double q) {
+    const double sd = std::sqrt(static_cast<double>(n) * q * (1.0 - q));
+    return std::abs(static_cast<double>(k) - static_cast<double>(n) * q) <= 5.0 * sd;
+  };
+  CHECK(within(recruited, trials, p));
+  CHECK(within(inhibited, tried, p));
+
+  // Outside the nest the same answer recruits nobody.
+  NssNamingController c;
+  c.init(context(0, {{"game", "none"}, {"p_recruit", 1.0}}));
+  SensorFrame f = frame(0, 2500, GroundColour::kWhite);
+  f.messages = {answer(5, 2.5)};
+  c.step(f);
+  CHECK_FALSE(c.committed());
+}
