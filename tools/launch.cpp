@@ -14,10 +14,12 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "host_plan.h"
 #include "swarm/idl/join_timeout.h"
 #include "swarm/idl/participant_ids.h"
 #include "swarm/world/run_output.h"
@@ -136,6 +138,10 @@ void LaunchCommand::add_to(CLI::App& app) {
   command_->add_option("--firmware", firmware_,
                        "K=COMMAND: robot K is served by robot_gateway and that firmware command, "
                        "to which --link serial:PTY is appended (repeatable; docs/firmware.md)");
+  command_->add_option("--hosts", hosts_,
+                       "Inventory (YAML) of the hosts to spread the run over: how each is reached "
+                       "(ssh or a command prefix), which runs world and bridge, which robots "
+                       "(docs/hosts.md)");
   command_->add_option("--joining", joining_,
                        "Agents started and not yet joined at once (default " +
                            std::to_string(kJoiningPerCore) + " per core; 0: all at once)");
@@ -160,10 +166,27 @@ std::optional<int> LaunchCommand::run() {
     std::fprintf(stderr, "launch: %s\n", e.what());
     return 2;
   }
-  const std::string out =
+  std::string out =
       out_.empty() ? "runs/" + fs::path(scenario_).stem().string() + "-seed" + std::to_string(sc.seed) +
                          "-launch"
                    : out_;
+  const fs::path bin = fs::read_symlink("/proc/self/exe").parent_path();
+  std::optional<Inventory> inventory;  // --hosts: where each process runs
+  if (!hosts_.empty()) {
+    if (!firmware.empty()) {
+      std::fprintf(stderr, "launch: --firmware does not go with --hosts yet (a gateway's serial "
+                   "line is a pseudo-terminal of the launching machine)\n");
+      return 2;
+    }
+    try {
+      inventory = load_inventory(hosts_, sc.robots.count, bin.string());
+    } catch (const InventoryError& e) {
+      std::fprintf(stderr, "error: invalid hosts file (%zu problem%s):\n%s", e.problems().size(),
+                   e.problems().size() == 1 ? "" : "s", e.what());
+      return 2;
+    }
+    out = fs::absolute(out).string();  // a prefix may change the working directory (nsenter)
+  }
   int domain = domain_;
   if (domain < 0) domain = std::getenv("SWARM_DOMAIN") ? std::atoi(std::getenv("SWARM_DOMAIN")) : 0;
   if (domain < 0 || domain > idl::kMaxDomainId) {
@@ -184,7 +207,6 @@ std::optional<int> LaunchCommand::run() {
   make_run_dir(out + "/logs");
   fs::remove(fs::path(out) / "status.json");
 
-  const fs::path bin = fs::read_symlink("/proc/self/exe").parent_path();
   const std::string dom = std::to_string(domain), lease = std::to_string(lease_s_);
   const std::string logs = out + "/logs/";
 
@@ -200,34 +222,54 @@ std::optional<int> LaunchCommand::run() {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
+  std::unique_ptr<HostPlan> plan;
+  if (inventory) plan = std::make_unique<HostPlan>(std::move(*inventory), out, domain);
   std::map<pid_t, std::string> children;
   nlohmann::json processes = nlohmann::json::object();  // name -> exit code and peak memory
   auto reap = [&](int flags) {
     int status = 0;
     rusage usage{};
-    const pid_t pid = wait4(-1, &status, flags, &usage);
+    pid_t pid = wait4(-1, &status, flags, &usage);
+    while (plan && plan->reaped(pid, status)) {  // one of the plan's own helpers
+      if (flags & WNOHANG) return pid_t{0};
+      pid = wait4(-1, &status, flags, &usage);
+    }
     if (pid <= 0) return pid;
     const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     processes[children[pid]] = {{"exit_code", rc}, {"max_rss_kib", usage.ru_maxrss}};
     return pid;
   };
-  auto start_child = [&](const std::string& name, std::vector<std::string> argv) {
-    argv.insert(argv.end(), {"--log", logs + name + ".log"});
-    children[spawn_logged(argv, logs + name + ".out")] = name;
+  // With --hosts, on `host`: the program from the host's bin directory, the log over ssh.
+  auto start_child = [&](const std::string& name, std::vector<std::string> argv,
+                         const Host* host = nullptr) {
+    if (!plan || !host) {
+      argv.insert(argv.end(), {"--log", logs + name + ".log"});
+      children[spawn_logged(argv, logs + name + ".out")] = name;
+      return;
+    }
+    argv[0] = host->bin_dir + "/" + fs::path(argv[0]).filename().string();
+    const auto dds = name == "world_server" ? plan->listen_args() : plan->discovery_args();
+    argv.insert(argv.end(), dds.begin(), dds.end());
+    argv.insert(argv.end(), {"--log", plan->log_arg(*host, logs + name + ".log")});
+    children[plan->spawn(*host, argv, logs + name + ".log", logs + name + ".out")] = name;
   };
   const auto start = Clock::now();
   int world_rc = 1;
   try {
-    std::vector<std::string> world_args = {(bin / "world_server").string(), scenario_, "--out", out,
-                                           "--domain", dom, "--lease", lease};
+    // An ssh world reads a copy of the scenario and writes its run directory there.
+    const auto [world_scenario, world_out] =
+        plan ? plan->place_world(scenario_) : std::pair<std::string, std::string>{scenario_, out};
+    std::vector<std::string> world_args = {(bin / "world_server").string(), world_scenario, "--out",
+                                           world_out, "--domain", dom, "--lease", lease};
     if (record_) world_args.push_back("--record");
     if (record_csv_) world_args.push_back("--record-csv");
     if (join_timeout_s_) {
       world_args.insert(world_args.end(), {"--join-timeout", std::to_string(*join_timeout_s_)});
     }
     for (const auto& s : sets) world_args.insert(world_args.end(), {"--set", s});
-    start_child("world_server", world_args);
-    start_child("comm_bridge", {(bin / "comm_bridge").string(), "--domain", dom, "--lease", lease});
+    start_child("world_server", world_args, plan ? &plan->world_host() : nullptr);
+    start_child("comm_bridge", {(bin / "comm_bridge").string(), "--domain", dom, "--lease", lease},
+                plan ? &plan->bridge_host() : nullptr);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "launch: %s\n", e.what());
     g_interrupted = 1;
@@ -250,6 +292,7 @@ std::optional<int> LaunchCommand::run() {
   std::fprintf(stderr, "launch: %d processes on DDS domain %d; logs in %s\n",
                sc.robots.count + 2 + static_cast<int>(firmware.size()),
                domain, logs.c_str());
+  if (plan) std::fprintf(stderr, "%s", plan->describe().c_str());
   int agents_started = 0;
   std::vector<std::string> refused;  // this launch's agents the world refused (exit 3)
   auto start_agents = [&](int joined) {
@@ -262,7 +305,8 @@ std::optional<int> LaunchCommand::run() {
           start_firmware(r, f->second);
         } else {
           start_child("robot_agent_" + r, {(bin / "robot_agent").string(), "--id", r, "--domain",
-                                           dom, "--lease", lease});
+                                           dom, "--lease", lease},
+                      plan ? &plan->robot_host(k) : nullptr);
         }
       } catch (const std::exception& e) {
         std::fprintf(stderr, "launch: %s\n", e.what());
@@ -301,6 +345,7 @@ std::optional<int> LaunchCommand::run() {
       }
       forwarded = true;
     }
+    if (plan) plan->poll_status();
     const bool starting = agents_started < sc.robots.count;
     const bool report = Clock::now() - last_progress > std::chrono::milliseconds(tty ? 200 : 5000);
     if (starting || report) {
@@ -339,6 +384,7 @@ std::optional<int> LaunchCommand::run() {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  if (plan) plan->finish();  // a remote world's run directory back; other hosts' /dev/shm
   if (system("fastdds shm clean >/dev/null 2>&1") != 0) {
     // reported at start already
   }

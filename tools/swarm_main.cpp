@@ -343,6 +343,15 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0, swarm::idl::kMaxDomainId));
 
+  int clean_domain = 0;
+  CLI::App* clean_shm = app.add_subcommand(
+      "clean-shm", "Remove what the runs of a DDS domain left in /dev/shm on this host (fastdds shm "
+                   "clean, dead port files, unheld lock files); swarm launch --hosts runs it on "
+                   "each host when a run ends");
+  clean_shm->add_option("--domain", clean_domain, "DDS domain")
+      ->required()
+      ->check(CLI::Range(0, swarm::idl::kMaxDomainId));
+
   swarm::ExperimentCommands experiment_commands;
   experiment_commands.add_to(app);
   swarm::LaunchCommand launch_command;
@@ -366,6 +375,14 @@ int main(int argc, char** argv) {
         return kExitScenarioError;
       }
       std::cout << swarm::to_yaml(check_args.load());
+      return 0;
+    }
+    if (*clean_shm) {
+      if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) {
+        std::cerr << "clean-shm: 'fastdds shm clean' failed (is fastdds-tools installed?)\n";
+      }
+      swarm::idl::remove_stale_port_files(clean_domain);
+      swarm::idl::remove_unheld_lock_files(clean_domain);
       return 0;
     }
     if (*bench) {
