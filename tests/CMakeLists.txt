@@ -65,8 +65,11 @@ add_dependencies(test_distributed impostor)
 # The multi-host test runs the same processes in two network namespaces of its own.
 add_dependencies(test_multihost swarm world_server comm_bridge robot_agent)
 target_include_directories(test_multihost PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
-# swarm launch --hosts: the inventory and the commands on each host (tools/hosts.h).
+# swarm launch --hosts: the inventory and the commands on each host (tools/hosts.h), and a
+# launch over two network namespaces (DDS domains 20-22).
 target_link_libraries(test_hosts PRIVATE swarm_launch_hosts)
+add_dependencies(test_launch_hosts swarm world_server comm_bridge robot_agent)
+target_include_directories(test_launch_hosts PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 add_dependencies(test_experiment swarm)
 # The sweep tests run build/bin/swarm; test_slurm also deploy/local_slurm.sh (Slurm on localhost).
 add_dependencies(test_sweep swarm)
