@@ -171,9 +171,13 @@ TEST_CASE("locked populations stay locked and are counted by neighbourhood", "[s
 }
 
 TEST_CASE("50 e-pucks playing the classic naming game converge to one word", "[study3][slow]") {
-  // Seed 1, strong cross-inhibition, P_s = 0.002: converges well before the 12000 s limit.
+  // Strong cross-inhibition, P_s = 0.002: about a quarter of the seeds converge before the
+  // 12000 s limit (docs/study3.md); seed 3 does, at 4054.5 s since commit cb5d89e (recruitment
+  // and cross-inhibition per neighbour heard). A change of the dynamics may need another seed
+  // that converges: what is tested is that the measure ends the run there and reports it.
   Scenario sc = load_scenario(scenario_path("naming.yaml"),
-                              {"controller.params.game=classic", "controller.params.p_speak=0.002"});
+                              {"seed=3", "controller.params.game=classic",
+                               "controller.params.p_speak=0.002"});
   const nlohmann::json s = run_in_process(sc, RunOptions{});
   REQUIRE(s["converged"] == true);
   CHECK(s["convergence_time_s"].get<double>() < 12000.0);

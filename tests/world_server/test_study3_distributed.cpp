@@ -15,9 +15,11 @@ TEST_CASE("in-process and distributed runs of a small naming scenario give the s
   Processes p(29);
   const std::string scenario = std::string(SWARM_SOURCE_DIR) + "/scenarios/study3/naming.yaml";
   // 8 e-pucks, sources 0.6 m away, a 5 s blind walk and a talkative classic game, so that words
-  // are invented, spoken and heard, robots commit and the vocabulary converges before 300 s.
+  // are invented, spoken and heard and robots commit. Most seeds polarise (each source's robots
+  // keep a word of their own); seed 4 converges at 301.8 s since commit cb5d89e. A change of
+  // the dynamics may need another seed that converges within the 600 s.
   const std::string options =
-      "--duration 300 --set robots.count=8 --set 'sources[0].distance_m=0.6' "
+      "--seed 4 --duration 600 --set robots.count=8 --set 'sources[0].distance_m=0.6' "
       "--set 'sources[1].distance_m=0.6' --set controller.params.game=classic "
       "--set controller.params.p_speak=0.05 --set controller.params.blind_s=5 "
       "--set controller.params.p_go_home=0.01";
@@ -26,7 +28,7 @@ TEST_CASE("in-process and distributed runs of a small naming scenario give the s
   const auto a = read_json(in_process / "summary.json");
   const auto b = read_json(launched / "summary.json");
   REQUIRE(a["converged"] == true);
-  REQUIRE(a["ticks"].get<int>() < 3000);  // stopped at convergence
+  REQUIRE(a["ticks"].get<int>() < 6000);  // stopped at convergence
   REQUIRE(b["ticks"] == a["ticks"]);
   REQUIRE(b["trajectory_hash"] == a["trajectory_hash"]);
   REQUIRE(b["missed_commands"] == 0);
