@@ -1,6 +1,7 @@
 #include "swarm/idl/participant.h"
 
 #include "swarm/idl/kept_segments.h"
+#include "swarm/idl/security_files.h"
 
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -15,6 +16,7 @@
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <unistd.h>
+
 #include <sstream>
 #include <stdexcept>
 
@@ -36,8 +38,13 @@ DdsOptions dds_options_from_env(DdsOptions base) {
 bool wait_for_discovery_server(const DdsOptions& options, const std::string& who,
                                const std::function<bool()>& stop) {
   if (!options.local()) return true;
+  // A secured run has no discovery server: clients announce themselves to the world's
+  // endpoints participant (see the DdsNode constructor).
+  const int port = options.simple_discovery()
+                       ? metatraffic_port(options.domain_id, kWorldParticipantId)
+                       : options.port();
   return wait_for_live_listener(
-      options.port(), stop,
+      port, stop,
       [&] { spdlog::info("{}: waiting for the world server on DDS domain {}", who, options.domain_id); },
       std::chrono::seconds(5));
 }
@@ -126,6 +133,22 @@ rtps::Locator_t shared_memory_locator(const rtps::GuidPrefix_t& prefix) {
   return locator;
 }
 
+// The Fast DDS properties that turn on DDS Security with `files`: PKI-DH authentication,
+// permissions-based access control and AES-GCM-GMAC cryptography.
+void add_security_properties(dds::DomainParticipantQos& qos, const SecurityFiles& files) {
+  auto& p = qos.properties().properties();
+  const auto file = [](const std::string& path) { return "file://" + path; };
+  p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file(files.ca));
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file(files.certificate));
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file(files.private_key));
+  p.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file(files.ca));
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file(files.governance));
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file(files.permissions));
+  p.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
 // Holds, while it lives, the host-wide lock by which clients of `domain_id` take turns to
 // connect (-1: holds nothing). A lock file: the kernel releases it if the process dies.
 class ConnectTurn {
@@ -186,9 +209,17 @@ void LoggingParticipantListener::on_requested_incompatible_qos(
 
 DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
                  dds::DomainParticipantListener* listener)
-    : shared_memory_(options.local()) {
+    : shared_memory_(options.local()), security_identity_(options.secured() ? options.security_identity : "") {
   dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
   qos.name(name);
+  if (options.secured()) {
+    const std::string problems = security_problems(options.security_dir, options.security_identity);
+    if (!problems.empty()) {
+      throw std::runtime_error("DDS Security credentials of " + options.security_identity + " in " +
+                               options.security_dir + " (deploy/make_security.sh):\n" + problems);
+    }
+    add_security_properties(qos, security_files(options.security_dir, options.security_identity));
+  }
   auto& wire = qos.wire_protocol();
   // Ports: 7400 + 1000 * domain + 10 + 2 * participant id, so each domain has room for ~490
   // participants without running into the next domain's ports (the default gain, 250, leaves
@@ -210,7 +241,24 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   rtps::GuidPrefix_t server_prefix;
   std::istringstream(rtps::DEFAULT_ROS2_SERVER_GUIDPREFIX) >> server_prefix;
   server_prefix.value[2] = static_cast<rtps::octet>(options.domain_id & 0xff);
-  if (options.discovery_server) {
+  if (options.simple_discovery()) {
+    // DDS Security: no discovery server. Fast DDS 2.9 cannot secure one: PKI-DH derives every
+    // participant's GUID prefix from its certificate, so clients never find the server under
+    // its well-known prefix, and with the derived prefix given to them (computed as PKI-DH
+    // does) the server's relayed discovery failed ("Security manager returns an error for
+    // reader ...", assignRemoteEndpoints) and nothing matched; 2.10 added secure discovery
+    // servers (Fast-DDS PR #3178). So secured participants use simple discovery, announcing
+    // themselves to the world's endpoints participant only (its metatraffic port, unicast):
+    // the world hears every process, and agents never discover one another.
+    if (options.discovery_server) throw std::logic_error("simple discovery has no discovery server");
+    disc.discoveryProtocol = rtps::DiscoveryProtocol::SIMPLE;
+    if (!shared_memory_) {
+      rtps::Locator_t world;
+      rtps::IPLocator::setIPv4(world, options.discovery_host);
+      world.port = static_cast<std::uint32_t>(metatraffic_port(options.domain_id, kWorldParticipantId));
+      wire.builtin.initialPeersList.push_back(world);
+    }  // on one host: the world's shared-memory port, set in create_participant()
+  } else if (options.discovery_server) {
     disc.discoveryProtocol = rtps::DiscoveryProtocol::SERVER;
     wire.prefix = server_prefix;
     wire.builtin.metatrafficUnicastLocatorList.push_back(server_locator);
@@ -243,14 +291,25 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   // on this domain.
   const int first = options.participant_id >= 0 ? options.participant_id : kWorldParticipantId + 1;
   const int last = options.discovery_server ? first : kMaxParticipantId;
+  // Credentials that Fast DDS refuses fail every id: give up after a few.
+  int failures = 0;
+  const int most_failures = options.secured() ? 3 : kMaxParticipantId + 1;
   for (int pass = options.discovery_server ? 1 : 0; pass < 2 && !participant_; ++pass) {
-    for (int id = first; id <= last && !participant_; ++id) {
+    for (int id = first; id <= last && !participant_ && failures < most_failures; ++id) {
       if (pass == 0 && shared_memory_ && shared_memory_ports_used(options.domain_id, id)) continue;
       if (!claim_participant_id(options.domain_id, id)) continue;
       wire.participant_id = id;
       participant_ = create_participant(options, qos, listener);
-      if (!participant_) unlock_participant_id();
+      if (!participant_) {
+        unlock_participant_id();
+        ++failures;
+      }
     }
+  }
+  if (!participant_ && options.secured() && failures > 0) {
+    throw std::runtime_error("cannot create the DDS participant " + name + " with the DDS Security " +
+                             "credentials of " + options.security_identity + " in " +
+                             options.security_dir + " (Fast DDS says why on stdout)");
   }
   if (participant_ && wire.participant_id != first) {
     spdlog::info("{}: participant id {} was taken or used before; took {}", name, first,
@@ -298,7 +357,12 @@ dds::DomainParticipant* DdsNode::create_participant(const DdsOptions& options,
     server_shm.port = static_cast<std::uint32_t>(options.port());
     auto& builtin = qos.wire_protocol().builtin;
     qos.wire_protocol().default_unicast_locator_list.push_back(shm);
-    if (options.discovery_server) {
+    if (options.simple_discovery()) {  // through the world's shared-memory port
+      builtin.metatrafficUnicastLocatorList.push_back(shm);
+      rtps::Locator_t world = shm;
+      world.port = static_cast<std::uint32_t>(metatraffic_port(options.domain_id, kWorldParticipantId));
+      builtin.initialPeersList.push_back(world);
+    } else if (options.discovery_server) {
       builtin.metatrafficUnicastLocatorList.push_back(server_shm);
     } else {
       builtin.metatrafficUnicastLocatorList.push_back(shm);
@@ -355,15 +419,21 @@ void DdsNode::unlock_participant_id() {
 dds::DataWriter* DdsNode::writer(dds::Topic* topic, const dds::DataWriterQos& qos,
                                  dds::DataWriterListener* listener) {
   dds::DataWriter* w = publisher_->create_datawriter(topic, qos, listener);
-  if (!w) throw std::runtime_error("cannot create a DDS writer on " + topic->get_name());
+  if (!w) throw std::runtime_error("cannot create a DDS writer on " + topic->get_name() + refusal_hint());
   return w;
 }
 
 dds::DataReader* DdsNode::reader(dds::Topic* topic, const dds::DataReaderQos& qos,
                                  dds::DataReaderListener* listener) {
   dds::DataReader* r = subscriber_->create_datareader(topic, qos, listener);
-  if (!r) throw std::runtime_error("cannot create a DDS reader on " + topic->get_name());
+  if (!r) throw std::runtime_error("cannot create a DDS reader on " + topic->get_name() + refusal_hint());
   return r;
+}
+
+std::string DdsNode::refusal_hint() const {
+  if (security_identity_.empty()) return {};
+  return ": not allowed by the permissions of " + security_identity_ +
+         " (permissions_" + security_identity_ + ".p7s)?";
 }
 
 }  // namespace swarm::idl

@@ -43,12 +43,26 @@ struct DdsOptions {
   double lease_s = 2.0;              ///< participant lease: a silent peer is dropped after it, s
   /// Size of this process's shared-memory segment (what it sends waits there until read), bytes.
   std::uint32_t shm_segment_bytes = 4u << 20;
+  /// DDS Security credentials made by deploy/make_security.sh; empty: no DDS Security.
+  std::string security_dir;
+  /// Whose credentials in security_dir: "world", "bridge", "agent_<k>" (NAME.pem, NAME.key,
+  /// permissions_NAME.p7s). Set by each executable for its role.
+  std::string security_identity;
+  /// Tests only, without security: announce to the world's participant as a secured process
+  /// does, rather than through the discovery server (a plain intruder in a secured run).
+  bool announce_to_world = false;
 
   /// Default discovery port of a domain (17400 + domain id).
   int port() const { return discovery_port > 0 ? discovery_port : kDiscoveryPortBase + domain_id; }
   /// The whole run is on this host (the world is reached on loopback): shared memory only.
   bool local() const { return discovery_host.rfind("127.", 0) == 0; }
+  /// The run uses DDS Security (authentication, access control, encryption).
+  bool secured() const { return !security_dir.empty(); }
+  /// Simple discovery through the world's participant instead of a discovery server: always in
+  /// a secured run (Fast DDS 2.9 cannot secure a discovery server; see DdsNode).
+  bool simple_discovery() const { return secured() || announce_to_world; }
 };
+
 
 
 /// Reads DdsOptions from the environment (SWARM_DOMAIN, SWARM_DISCOVERY=host:port), keeping
@@ -142,7 +156,11 @@ class DdsNode {
   bool claim_participant_id(int domain_id, int id);
   void unlock_participant_id();
 
+  // Why a writer or reader may have been refused: its permissions (secured runs), or nothing.
+  std::string refusal_hint() const;
+
   bool shared_memory_;
+  std::string security_identity_;  // empty without DDS Security
   int id_lock_fd_ = -1;
   dds::DomainParticipant* participant_ = nullptr;
   dds::Publisher* publisher_ = nullptr;
@@ -163,6 +181,12 @@ inline const char* const kDeliveries = "swarm/deliveries";
 inline const char* const kLinkRejections = "swarm/link_rejections";
 /// Robot `id`'s sensor frames: one topic per robot, so an agent receives only its own.
 inline std::string frame(std::uint32_t id) { return "swarm/frame/" + std::to_string(id); }
+/// Robot `id`'s actuator commands. Without DDS Security every robot's go on kCommand (keyed by
+/// robot id; the world checks the writer); with it, one topic per robot, so that a
+/// participant's permissions can name the one robot it may drive.
+inline std::string command(std::uint32_t id, bool secured) {
+  return secured ? std::string(kCommand) + "/" + std::to_string(id) : std::string(kCommand);
+}
 }  // namespace topics
 
 }  // namespace swarm::idl
