@@ -164,6 +164,7 @@ class Bridge : public dds::DataReaderListener {
 
   static idl::DdsOptions client(idl::DdsOptions o) {
     o.discovery_server = false;
+    o.security_identity = "bridge";  // DDS Security: the bridge's credentials
     if (o.participant_id < 0) o.participant_id = idl::kBridgeParticipantId;
     return o;
   }

@@ -88,7 +88,8 @@ class Agent : public AgentLink {
     join_writer_ = node_->writer(node_->topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest),
                                 idl::state_writer_qos());
     command_writer_ = node_->writer(
-        node_->topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand), node_->stream_writer_qos(4));
+        node_->topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::command(id_, dds_options_.secured())),
+        node_->stream_writer_qos(4));
     if (driver_.reports_rejections()) {  // only gateways: no extra endpoint for every agent
       rejections_writer_ = node_->writer(
           node_->topic<swarm_dds::LinkRejectionsPubSubType>(idl::topics::kLinkRejections),
@@ -212,6 +213,7 @@ class Agent : public AgentLink {
   idl::DdsOptions client_options(idl::DdsOptions o) const {
     o.discovery_server = false;
     o.lease_s = std::max(o.lease_s, idl::kLongLeaseS);  // lost by its commands, not its lease
+    o.security_identity = "agent_" + std::to_string(id_);  // DDS Security: robot id_'s credentials
     // An agent sends one small command per tick: its segment need not be the world's 4 MiB, and
     // every page of it counts in its resident memory (Fast DDS zeroes it all at start). 512 KiB
     // was too small: the discovery data an agent sends waits there until a busy discovery

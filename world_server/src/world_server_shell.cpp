@@ -51,6 +51,10 @@ struct Inbox {
   std::deque<std::pair<swarm_dds::JoinRequest, rtps::GuidPrefix_t>> joins;
   std::deque<swarm_dds::CommDeliveries> deliveries;
   std::vector<rtps::GuidPrefix_t> dropped;  // participants whose lease expired
+  // Secured runs: the participants with a writer matched on robot k's command topic, that is,
+  // those whose permissions let them drive robot k.
+  std::map<std::uint32_t, std::map<std::string, int>> command_writers;
+  std::uint64_t wrong_command_topic = 0;  // commands for robot j on robot k's topic
   // Robot gateways' link rejections, the latest sample of each (robot, agent session).
   std::map<std::pair<std::uint32_t, std::uint64_t>, swarm_dds::LinkRejections> link_rejections;
   // The tick loop is woken once this many commands are queued (not by every command: each
@@ -81,6 +85,45 @@ class QueueListener : public dds::DataReaderListener {
  private:
   Inbox& inbox_;
   Push push_;
+};
+
+std::string key_of(const rtps::GuidPrefix_t& prefix) {
+  std::ostringstream ss;
+  ss << prefix;
+  return ss.str();
+}
+
+// The reader of robot `robot`'s command topic in a secured run: queues its commands (those of
+// another robot are counted, never queued) and keeps which participants have a writer on it.
+class CommandTopicListener : public QueueListener<swarm_dds::ActuatorCommand> {
+ public:
+  CommandTopicListener(Inbox& inbox, std::uint32_t robot)
+      : QueueListener(inbox,
+                      [&inbox, robot](swarm_dds::ActuatorCommand&& c, const rtps::GuidPrefix_t& p) {
+                        if (c.robot_id() != robot) {
+                          ++inbox.wrong_command_topic;
+                          return false;
+                        }
+                        inbox.commands.emplace_back(std::move(c), p);
+                        return inbox.commands.size() >= inbox.commands_wanted;
+                      }),
+        inbox_(inbox),
+        robot_(robot) {}
+  void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) override {
+    rtps::GUID_t writer;
+    rtps::iHandle2GUID(writer, s.last_publication_handle);
+    {
+      std::lock_guard<std::mutex> lock(inbox_.mutex);
+      int& count = inbox_.command_writers[robot_][key_of(writer.guidPrefix)];
+      count += s.current_count_change;
+      if (count <= 0) inbox_.command_writers[robot_].erase(key_of(writer.guidPrefix));
+    }
+    inbox_.changed.notify_all();  // a join may wait for this writer
+  }
+
+ private:
+  Inbox& inbox_;
+  std::uint32_t robot_;
 };
 
 class WorldParticipantListener : public idl::LoggingParticipantListener {
@@ -118,12 +161,6 @@ struct Options {
   idl::DdsOptions dds;
 };
 
-std::string key_of(const rtps::GuidPrefix_t& prefix) {
-  std::ostringstream ss;
-  ss << prefix;
-  return ss.str();
-}
-
 // The DDS shell of the world: moves frames, commands, world states and deliveries between the
 // tick loop, the agent table and the other processes. Decides nothing itself.
 class DistributedWorld : public TickDriver {
@@ -160,8 +197,12 @@ class DistributedWorld : public TickDriver {
                                     }
                                     return false;
                                   }),
-        discovery_(server_options(options.dds), "world_server_discovery", &participant_listener_),
-        node_(client_options(options.dds), "world_server", &node_listener_) {
+        discovery_(options.dds.secured()
+                       ? nullptr
+                       : std::make_unique<idl::DdsNode>(server_options(options.dds),
+                                                        "world_server_discovery", &participant_listener_)),
+        node_(client_options(options.dds), "world_server",
+              options.dds.secured() ? &participant_listener_ : &node_listener_) {
     config_writer_ = node_.writer(node_.topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
                                   idl::state_writer_qos());
     status_writer_ = node_.writer(node_.topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
@@ -177,8 +218,19 @@ class DistributedWorld : public TickDriver {
     }
     node_.reader(node_.topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest),
                  idl::state_reader_qos(4), &join_listener_);
-    command_reader_ = node_.reader(node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand),
-                                   node_.stream_reader_qos(4), &command_listener_);
+    if (secured()) {  // one command topic per robot, so permissions can name the robot
+      for (std::size_t r = 0; r < n_; ++r) {
+        const auto robot = static_cast<std::uint32_t>(r);
+        command_topic_listeners_.push_back(std::make_unique<CommandTopicListener>(inbox_, robot));
+        command_readers_.push_back(node_.reader(
+            node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::command(robot, true)),
+            node_.stream_reader_qos(4), command_topic_listeners_.back().get()));
+      }
+    } else {
+      command_readers_.push_back(node_.reader(
+          node_.topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::kCommand),
+          node_.stream_reader_qos(4), &command_listener_));
+    }
     node_.reader(node_.topic<swarm_dds::LinkRejectionsPubSubType>(idl::topics::kLinkRejections),
                  idl::state_reader_qos(4), &link_rejections_listener_);
     delivery_reader_ = node_.reader(
@@ -193,6 +245,10 @@ class DistributedWorld : public TickDriver {
     config_writer_->write(&config);
     spdlog::info("world session {:016x}: {} robots, controller {}, domain {}", session_, n_,
                  scenario_.controller.name, options_.dds.domain_id);
+    if (secured()) {
+      spdlog::info("DDS Security: the world's credentials in {}; one command topic per robot",
+                   options_.dds.security_dir);
+    }
   }
 
   int run() {
@@ -310,12 +366,14 @@ class DistributedWorld : public TickDriver {
  private:
   static idl::DdsOptions server_options(idl::DdsOptions o) {
     o.discovery_server = true;
+    o.security_identity = "world";
     o.participant_id = idl::kDiscoveryParticipantId;
     o.lease_s = std::max(o.lease_s, idl::kLongLeaseS);
     return o;
   }
   static idl::DdsOptions client_options(idl::DdsOptions o) {
     o.discovery_server = false;
+    o.security_identity = "world";
     o.participant_id = idl::kWorldParticipantId;
     o.lease_s = std::max(o.lease_s, idl::kLongLeaseS);
     return o;
@@ -346,6 +404,19 @@ class DistributedWorld : public TickDriver {
       }
       inbox_.commands_wanted = 1;
     }
+  }
+
+  bool secured() const { return options_.dds.secured(); }
+
+  // The command writers matched with the world's command reader(s).
+  int command_writers_matched() {
+    int count = 0;
+    for (auto* reader : command_readers_) {
+      dds::SubscriptionMatchedStatus s;
+      reader->get_subscription_matched_status(s);
+      count += s.current_count;
+    }
+    return count;
   }
 
   bool bridge_present() {
@@ -388,12 +459,19 @@ class DistributedWorld : public TickDriver {
     std::deque<std::pair<swarm_dds::JoinRequest, rtps::GuidPrefix_t>> joins;
     std::deque<std::pair<swarm_dds::ActuatorCommand, rtps::GuidPrefix_t>> commands;
     std::vector<rtps::GuidPrefix_t> dropped;
+    std::uint64_t wrong_topic = 0;
     {
       std::lock_guard<std::mutex> lock(inbox_.mutex);
       joins.swap(inbox_.joins);
       commands.swap(inbox_.commands);
       dropped.swap(inbox_.dropped);
+      std::swap(wrong_topic, inbox_.wrong_command_topic);
     }
+    if (wrong_topic > 0) {
+      agents_.rejected()["wrong_command_topic"] += wrong_topic;
+      spdlog::debug("rejected {} commands sent on another robot's command topic", wrong_topic);
+    }
+    if (secured()) joins = authorised_joins(std::move(joins));
     for (const auto& prefix : dropped) {
       for (const auto& [r, why] : agents_.participant_gone(key_of(prefix))) log_lost(r, why);
     }
@@ -414,6 +492,39 @@ class DistributedWorld : public TickDriver {
         spdlog::debug("rejected sample: {}", to_string(*why));
       }
     }
+  }
+
+  // Secured runs: the joins whose participant has a writer matched on the robot's command topic,
+  // that is, whose permissions let it drive that robot. A join that comes before its writer is
+  // matched waits for it; one whose writer does not come within kJoinAuthorisationS (another
+  // robot's credentials) is ignored, logged and counted as `unauthorised_join`.
+  using Joins = std::deque<std::pair<swarm_dds::JoinRequest, rtps::GuidPrefix_t>>;
+  Joins authorised_joins(Joins joins) {
+    constexpr double kJoinAuthorisationS = 5.0;
+    const auto now = Clock::now();
+    for (auto& [join, prefix] : joins) {  // a repeated join keeps the time of the first
+      const auto [it, fresh] = pending_joins_.try_emplace({join.robot_id(), key_of(prefix)},
+                                                           PendingJoin{join, prefix, now});
+      if (!fresh) it->second.join = std::move(join);
+    }
+    Joins out;
+    std::lock_guard<std::mutex> lock(inbox_.mutex);
+    for (auto it = pending_joins_.begin(); it != pending_joins_.end();) {
+      const auto& [robot, participant] = it->first;
+      const auto writers = inbox_.command_writers.find(robot);
+      if (robot >= n_ || (writers != inbox_.command_writers.end() && writers->second.count(participant))) {
+        out.emplace_back(std::move(it->second.join), it->second.prefix);  // the table decides
+        it = pending_joins_.erase(it);
+      } else if (now - it->second.since > std::chrono::duration<double>(kJoinAuthorisationS)) {
+        spdlog::warn("ignored a join for robot {} (agent pid {}) from participant {}: it may not "
+                     "write robot {}'s commands", robot, it->second.join.pid(), participant, robot);
+        ++agents_.rejected()["unauthorised_join"];
+        it = pending_joins_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    return out;
   }
 
   void handle_join(const swarm_dds::JoinRequest& join, const rtps::GuidPrefix_t& prefix) {
@@ -453,11 +564,9 @@ class DistributedWorld : public TickDriver {
         dds::PublicationMatchedStatus cfg, reply;
         config_writer_->get_publication_matched_status(cfg);
         reply_writer_->get_publication_matched_status(reply);
-        dds::SubscriptionMatchedStatus cmd;
-        command_reader_->get_subscription_matched_status(cmd);
         spdlog::info("waiting: {} of {} agents joined; matched: {} config readers, {} reply "
                      "readers, {} command writers", joined_, n_, cfg.current_count,
-                     reply.current_count, cmd.current_count);
+                     reply.current_count, command_writers_matched());
       }
       if (joined_ < n_) return false;
       // Every agent's frame reader and command writer must be matched before tick 0, or the
@@ -467,9 +576,7 @@ class DistributedWorld : public TickDriver {
         w->get_publication_matched_status(s);
         if (s.current_count < 1) return false;
       }
-      dds::SubscriptionMatchedStatus cs;
-      command_reader_->get_subscription_matched_status(cs);
-      return cs.current_count >= static_cast<int>(n_);
+      return command_writers_matched() >= static_cast<int>(n_);
     };
     if (!wait_until(deadline, ready)) {
       std::string missing;
@@ -531,20 +638,28 @@ class DistributedWorld : public TickDriver {
   QueueListener<swarm_dds::JoinRequest> join_listener_;
   QueueListener<swarm_dds::CommDeliveries> delivery_listener_;
   QueueListener<swarm_dds::LinkRejections> link_rejections_listener_;
+  std::vector<std::unique_ptr<CommandTopicListener>> command_topic_listeners_;
   idl::LoggingParticipantListener node_listener_{"world_server"};
   // The discovery server: a participant of its own with the well-known GUID prefix, so that the
   // world's endpoints live on a participant with an ordinary prefix, which tells the others it
   // is on their host (the first bytes of a prefix are the host id) and lets them use shared
   // memory; with the server's prefix every sample went over UDP loopback.
-  idl::DdsNode discovery_;
+  // A secured run has none (see idl::DdsNode): the world's participant hears the others itself.
+  std::unique_ptr<idl::DdsNode> discovery_;
   idl::DdsNode node_;
   dds::DataWriter* config_writer_ = nullptr;
   dds::DataWriter* status_writer_ = nullptr;
   dds::DataWriter* reply_writer_ = nullptr;
   dds::DataWriter* world_state_writer_ = nullptr;
   std::vector<dds::DataWriter*> frame_writers_;
-  dds::DataReader* command_reader_ = nullptr;
+  std::vector<dds::DataReader*> command_readers_;  // one per robot in a secured run, else one
   dds::DataReader* delivery_reader_ = nullptr;
+  struct PendingJoin {
+    swarm_dds::JoinRequest join;
+    rtps::GuidPrefix_t prefix;
+    Clock::time_point since;
+  };
+  std::map<std::pair<std::uint32_t, std::string>, PendingJoin> pending_joins_;  // secured runs
 
   int phase_ = 0;
   std::size_t joined_ = 0;
