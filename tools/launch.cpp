@@ -22,6 +22,7 @@
 #include "host_plan.h"
 #include "swarm/idl/join_timeout.h"
 #include "swarm/idl/participant_ids.h"
+#include "swarm/idl/security_files.h"
 #include "swarm/world/run_output.h"
 #include "swarm/world/scenario.h"
 
@@ -145,6 +146,9 @@ void LaunchCommand::add_to(CLI::App& app) {
   command_->add_option("--joining", joining_,
                        "Agents started and not yet joined at once (default " +
                            std::to_string(kJoiningPerCore) + " per core; 0: all at once)");
+  command_->add_option("--security", security_,
+                       "DDS Security: run every process with its credentials from this directory "
+                       "(deploy/make_security.sh DIR N; deploy/README.md)");
 }
 
 std::optional<int> LaunchCommand::run() {
@@ -204,6 +208,19 @@ std::optional<int> LaunchCommand::run() {
                  "(on 2 cores 320 agents joined in about 75 s; see docs/performance.md)\n",
                  sc.robots.count, cores);
   }
+  // Every process's credentials, before any is started (with --hosts they are on the hosts).
+  if (!security_.empty() && hosts_.empty()) {
+    std::string problems;
+    for (int k = -2; k < sc.robots.count; ++k) {
+      problems += idl::security_problems(security_, k == -2 ? "world" : k == -1 ? "bridge"
+                                                                      : "agent_" + std::to_string(k));
+    }
+    if (!problems.empty()) {
+      std::fprintf(stderr, "launch: --security %s lacks credentials (deploy/make_security.sh %s %d):\n%s",
+                   security_.c_str(), security_.c_str(), sc.robots.count, problems.c_str());
+      return 2;
+    }
+  }
   make_run_dir(out + "/logs");
   fs::remove(fs::path(out) / "status.json");
 
@@ -242,6 +259,8 @@ std::optional<int> LaunchCommand::run() {
   // With --hosts, on `host`: the program from the host's bin directory, the log over ssh.
   auto start_child = [&](const std::string& name, std::vector<std::string> argv,
                          const Host* host = nullptr) {
+    // With --security, every process of ours takes its credentials from DIR (on its own host).
+    if (!security_.empty()) argv.insert(argv.end(), {"--security", security_});
     if (!plan || !host) {
       argv.insert(argv.end(), {"--log", logs + name + ".log"});
       children[spawn_logged(argv, logs + name + ".out")] = name;

@@ -39,6 +39,7 @@ class LaunchCommand {
   int joining_ = -1;  // agents started and not yet joined at once; -1: kJoiningPerCore per core
   std::vector<std::string> firmware_;  // K=COMMAND: robot K on a gateway and that firmware
   std::string hosts_;  // --hosts FILE: the inventory the run is spread over (docs/hosts.md)
+  std::string security_;  // DDS Security credentials (deploy/make_security.sh); empty: none
 };
 
 }  // namespace swarm
