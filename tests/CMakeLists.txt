@@ -62,6 +62,9 @@ find_package(CLI11 REQUIRED)
 add_executable(impostor support/impostor.cpp)
 target_link_libraries(impostor PRIVATE swarm::idl CLI11::CLI11 swarm_warnings)
 add_dependencies(test_distributed impostor)
+# DDS Security: secured launches and intruders (domains 49, 50); deploy/make_security.sh.
+add_dependencies(test_security swarm world_server comm_bridge robot_agent impostor)
+target_include_directories(test_security PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 # The multi-host test runs the same processes in two network namespaces of its own.
 add_dependencies(test_multihost swarm world_server comm_bridge robot_agent)
 target_include_directories(test_multihost PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
