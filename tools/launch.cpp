@@ -212,11 +212,13 @@ std::optional<int> LaunchCommand::run() {
   if (!security_.empty() && hosts_.empty()) {
     std::string problems;
     for (int k = -2; k < sc.robots.count; ++k) {
-      problems += idl::security_problems(security_, k == -2 ? "world" : k == -1 ? "bridge"
-                                                                      : "agent_" + std::to_string(k));
+      problems += idl::security_problems(security_, k == -2   ? "world"
+                                                    : k == -1 ? "bridge"
+                                                              : "agent_" + std::to_string(k));
     }
     if (!problems.empty()) {
-      std::fprintf(stderr, "launch: --security %s lacks credentials (deploy/make_security.sh %s %d):\n%s",
+      std::fprintf(stderr,
+                   "launch: --security %s lacks credentials (deploy/make_security.sh %s %d):\n%s",
                    security_.c_str(), security_.c_str(), sc.robots.count, problems.c_str());
       return 2;
     }

@@ -16,7 +16,6 @@
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <unistd.h>
-
 #include <sstream>
 #include <stdexcept>
 
@@ -45,7 +44,9 @@ bool wait_for_discovery_server(const DdsOptions& options, const std::string& who
                        : options.port();
   return wait_for_live_listener(
       port, stop,
-      [&] { spdlog::info("{}: waiting for the world server on DDS domain {}", who, options.domain_id); },
+      [&] {
+        spdlog::info("{}: waiting for the world server on DDS domain {}", who, options.domain_id);
+      },
       std::chrono::seconds(5));
 }
 
@@ -209,7 +210,8 @@ void LoggingParticipantListener::on_requested_incompatible_qos(
 
 DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
                  dds::DomainParticipantListener* listener)
-    : shared_memory_(options.local()), security_identity_(options.secured() ? options.security_identity : "") {
+    : shared_memory_(options.local()),
+      security_identity_(options.secured() ? options.security_identity : "") {
   dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
   qos.name(name);
   if (options.secured()) {
@@ -250,12 +252,14 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
     // servers (Fast-DDS PR #3178). So secured participants use simple discovery, announcing
     // themselves to the world's endpoints participant only (its metatraffic port, unicast):
     // the world hears every process, and agents never discover one another.
-    if (options.discovery_server) throw std::logic_error("simple discovery has no discovery server");
+    if (options.discovery_server)
+      throw std::logic_error("simple discovery has no discovery server");
     disc.discoveryProtocol = rtps::DiscoveryProtocol::SIMPLE;
     if (!shared_memory_) {
       rtps::Locator_t world;
       rtps::IPLocator::setIPv4(world, options.discovery_host);
-      world.port = static_cast<std::uint32_t>(metatraffic_port(options.domain_id, kWorldParticipantId));
+      world.port =
+          static_cast<std::uint32_t>(metatraffic_port(options.domain_id, kWorldParticipantId));
       wire.builtin.initialPeersList.push_back(world);
     }  // on one host: the world's shared-memory port, set in create_participant()
   } else if (options.discovery_server) {
@@ -307,9 +311,10 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
     }
   }
   if (!participant_ && options.secured() && failures > 0) {
-    throw std::runtime_error("cannot create the DDS participant " + name + " with the DDS Security " +
-                             "credentials of " + options.security_identity + " in " +
-                             options.security_dir + " (Fast DDS says why on stdout)");
+    throw std::runtime_error("cannot create the DDS participant " + name +
+                             " with the DDS Security " + "credentials of " +
+                             options.security_identity + " in " + options.security_dir +
+                             " (Fast DDS says why on stdout)");
   }
   if (participant_ && wire.participant_id != first) {
     spdlog::info("{}: participant id {} was taken or used before; took {}", name, first,
@@ -360,7 +365,8 @@ dds::DomainParticipant* DdsNode::create_participant(const DdsOptions& options,
     if (options.simple_discovery()) {  // through the world's shared-memory port
       builtin.metatrafficUnicastLocatorList.push_back(shm);
       rtps::Locator_t world = shm;
-      world.port = static_cast<std::uint32_t>(metatraffic_port(options.domain_id, kWorldParticipantId));
+      world.port =
+          static_cast<std::uint32_t>(metatraffic_port(options.domain_id, kWorldParticipantId));
       builtin.initialPeersList.push_back(world);
     } else if (options.discovery_server) {
       builtin.metatrafficUnicastLocatorList.push_back(server_shm);
@@ -419,21 +425,23 @@ void DdsNode::unlock_participant_id() {
 dds::DataWriter* DdsNode::writer(dds::Topic* topic, const dds::DataWriterQos& qos,
                                  dds::DataWriterListener* listener) {
   dds::DataWriter* w = publisher_->create_datawriter(topic, qos, listener);
-  if (!w) throw std::runtime_error("cannot create a DDS writer on " + topic->get_name() + refusal_hint());
+  if (!w)
+    throw std::runtime_error("cannot create a DDS writer on " + topic->get_name() + refusal_hint());
   return w;
 }
 
 dds::DataReader* DdsNode::reader(dds::Topic* topic, const dds::DataReaderQos& qos,
                                  dds::DataReaderListener* listener) {
   dds::DataReader* r = subscriber_->create_datareader(topic, qos, listener);
-  if (!r) throw std::runtime_error("cannot create a DDS reader on " + topic->get_name() + refusal_hint());
+  if (!r)
+    throw std::runtime_error("cannot create a DDS reader on " + topic->get_name() + refusal_hint());
   return r;
 }
 
 std::string DdsNode::refusal_hint() const {
   if (security_identity_.empty()) return {};
-  return ": not allowed by the permissions of " + security_identity_ +
-         " (permissions_" + security_identity_ + ".p7s)?";
+  return ": not allowed by the permissions of " + security_identity_ + " (permissions_" +
+         security_identity_ + ".p7s)?";
 }
 
 }  // namespace swarm::idl

@@ -87,9 +87,9 @@ class Agent : public AgentLink {
                                            driver_.name() + "_" + std::to_string(id_), &participant_listener_);
     join_writer_ = node_->writer(node_->topic<swarm_dds::JoinRequestPubSubType>(idl::topics::kJoinRequest),
                                 idl::state_writer_qos());
-    command_writer_ = node_->writer(
-        node_->topic<swarm_dds::ActuatorCommandPubSubType>(idl::topics::command(id_, dds_options_.secured())),
-        node_->stream_writer_qos(4));
+    command_writer_ = node_->writer(node_->topic<swarm_dds::ActuatorCommandPubSubType>(
+                                        idl::topics::command(id_, dds_options_.secured())),
+                                    node_->stream_writer_qos(4));
     if (driver_.reports_rejections()) {  // only gateways: no extra endpoint for every agent
       rejections_writer_ = node_->writer(
           node_->topic<swarm_dds::LinkRejectionsPubSubType>(idl::topics::kLinkRejections),

@@ -32,13 +32,15 @@ class Impostor : public dds::DataReaderListener {
   void connect(swarm::idl::DdsNode& node, bool secured, std::uint32_t own, bool join) {
     namespace topics = swarm::idl::topics;
     writer_ = attempt([&] {
-      return node.writer(node.topic<swarm_dds::ActuatorCommandPubSubType>(topics::command(robot_, secured)),
-                         node.stream_writer_qos(4));
+      return node.writer(
+          node.topic<swarm_dds::ActuatorCommandPubSubType>(topics::command(robot_, secured)),
+          node.stream_writer_qos(4));
     });
     if (!writer_ && secured && own != robot_) {
       writer_ = attempt([&] {
-        return node.writer(node.topic<swarm_dds::ActuatorCommandPubSubType>(topics::command(own, true)),
-                           node.stream_writer_qos(4));
+        return node.writer(
+            node.topic<swarm_dds::ActuatorCommandPubSubType>(topics::command(own, true)),
+            node.stream_writer_qos(4));
       });
     }
     if (join) {
@@ -86,7 +88,8 @@ class Impostor : public dds::DataReaderListener {
       while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
         if (info.valid_data && !world_session_) {
           world_session_ = c.world_session();
-          std::printf("impostor: heard world session %016llx\n", static_cast<unsigned long long>(world_session_));
+          std::printf("impostor: heard world session %016llx\n",
+                      static_cast<unsigned long long>(world_session_));
           std::fflush(stdout);
         }
       }

@@ -42,9 +42,10 @@ TEST_CASE("a run across two hosts (network namespaces, over UDP) is the same run
   CHECK(s["trajectory_hash"] == read_json(p.run_in_process(sc) / "summary.json")["trajectory_hash"]);
 }
 
-TEST_CASE("a secured run across two hosts (network namespaces, over UDP) is the same run as in "
-          "process",
-          "[distributed][multihost][security]") {
+TEST_CASE(
+    "a secured run across two hosts (network namespaces, over UDP) is the same run as in "
+    "process",
+    "[distributed][multihost][security]") {
   if (geteuid() != 0 || !sh("ip -V") || !sh("tc -V")) {
     std::printf("skipped: making network namespaces needs root and iproute2 (ip, tc)\n");
     std::exit(kSkipped);
@@ -59,7 +60,8 @@ TEST_CASE("a secured run across two hosts (network namespaces, over UDP) is the 
   const std::string sc = p.write("two_hosts.yaml", small_scenario(4, 10.0));
   const std::string creds = (p.dir() / "credentials").string();
   REQUIRE(std::system((std::string(SWARM_SOURCE_DIR) + "/deploy/make_security.sh " + creds +
-                       " 4 >/dev/null").c_str()) == 0);
+                       " 4 >/dev/null")
+                          .c_str()) == 0);
   // Secured processes have no discovery server: they announce themselves to the world's
   // participant at the address the world listens on.
   const std::string world = TwoHosts::address("a");
@@ -69,13 +71,15 @@ TEST_CASE("a secured run across two hosts (network namespaces, over UDP) is the 
   p.run_under(hosts.on("b"));
   for (int r = 0; r < 4; ++r) p.start_agent(r, {"--discovery", world, "--security", creds});
   const int rc = p.wait_world();
-  INFO("world log:\n" << slurp(p.dir() / "world.log") << "\nagent 0 log:\n"
-                      << slurp(p.dir() / "agent0-1.log"));
+  INFO("world log:\n"
+       << slurp(p.dir() / "world.log") << "\nagent 0 log:\n"
+       << slurp(p.dir() / "agent0-1.log"));
   REQUIRE(rc == 0);
   const auto s = p.summary();
   REQUIRE(s["ticks"] == 100);
   CHECK(s["missed_commands"] == 0);
   CHECK(s["robots_lost"].empty());
   CHECK(hosts.received_by_b() > 100 * 1000);  // the frames went over the link
-  CHECK(s["trajectory_hash"] == read_json(p.run_in_process(sc) / "summary.json")["trajectory_hash"]);
+  CHECK(s["trajectory_hash"] ==
+        read_json(p.run_in_process(sc) / "summary.json")["trajectory_hash"]);
 }

@@ -56,9 +56,10 @@ TEST_CASE("a secured launch without every participant's credentials starts nothi
   CHECK_FALSE(fs::exists(p.dir() / "launched" / "logs"));
 }
 
-TEST_CASE("in a secured run, participants without valid credentials or with another robot's get "
-          "nothing through, and the run is unchanged",
-          "[distributed][security]") {
+TEST_CASE(
+    "in a secured run, participants without valid credentials or with another robot's get "
+    "nothing through, and the run is unchanged",
+    "[distributed][security]") {
   Processes p(50);
   const std::string sc = p.write("intruders.yaml", small_scenario(4, 20.0));
   const std::string creds = make_credentials(p, "credentials", 6);
@@ -69,7 +70,8 @@ TEST_CASE("in a secured run, participants without valid credentials or with anot
   // Robot 5's credentials under robot 3's file names (what a thief would do).
   const fs::path stolen = p.dir() / "stolen";
   fs::create_directory(stolen);
-  for (const char* f : {"ca.pem", "world.pem", "governance.p7s"}) fs::copy(fs::path(creds) / f, stolen / f);
+  for (const char* f : {"ca.pem", "world.pem", "governance.p7s"})
+    fs::copy(fs::path(creds) / f, stolen / f);
   fs::copy(fs::path(creds) / "agent_5.pem", stolen / "agent_3.pem");
   fs::copy(fs::path(creds) / "agent_5.key", stolen / "agent_3.key");
   fs::copy(fs::path(creds) / "permissions_agent_5.p7s", stolen / "permissions_agent_3.p7s");
@@ -86,14 +88,16 @@ TEST_CASE("in a secured run, participants without valid credentials or with anot
   // CA's; robot 1's, asking to join as robot 3 and sending robot 3's commands on robot 1's
   // command topic.
   const pid_t plain = impostor("plain", {"--robot", "2", "--announce-to-world"});
-  const pid_t alien = impostor("alien", {"--robot", "1", "--security", foreign, "--identity", "agent_0"});
-  const pid_t thief = impostor("thief", {"--robot", "3", "--security", creds, "--identity", "agent_1",
-                                         "--join"});
+  const pid_t alien =
+      impostor("alien", {"--robot", "1", "--security", foreign, "--identity", "agent_0"});
+  const pid_t thief =
+      impostor("thief", {"--robot", "3", "--security", creds, "--identity", "agent_1", "--join"});
   // A robot agent with robot 5's credentials started as robot 3: its own permissions refuse it
   // robot 3's topics, and it says so.
   const pid_t agent5as3 = p.start_agent(3, {"--security", stolen.string()});
   CHECK(p.wait(agent5as3, 60) == 1);
-  CHECK(slurp(p.dir() / "agent3-1.log").find("not allowed by the permissions") != std::string::npos);
+  CHECK(slurp(p.dir() / "agent3-1.log").find("not allowed by the permissions") !=
+        std::string::npos);
   // The world ignores the thief's join once it has waited long enough for a writer on robot 3's
   // command topic from it.
   REQUIRE(p.wait_for_log("ignored a join for robot 3", 60));
@@ -121,6 +125,7 @@ TEST_CASE("in a secured run, participants without valid credentials or with anot
     CHECK(out.find("sent 0 commands") != std::string::npos);
   }
   // The thief's permissions refused it robot 3's topics.
-  CHECK(slurp(p.dir() / "thief.out").find("refused: cannot create a DDS writer on swarm/command/3") !=
-        std::string::npos);
+  CHECK(
+      slurp(p.dir() / "thief.out").find("refused: cannot create a DDS writer on swarm/command/3") !=
+      std::string::npos);
 }

@@ -197,10 +197,10 @@ class DistributedWorld : public TickDriver {
                                     }
                                     return false;
                                   }),
-        discovery_(options.dds.secured()
-                       ? nullptr
-                       : std::make_unique<idl::DdsNode>(server_options(options.dds),
-                                                        "world_server_discovery", &participant_listener_)),
+        discovery_(options.dds.secured() ? nullptr
+                                         : std::make_unique<idl::DdsNode>(
+                                               server_options(options.dds),
+                                               "world_server_discovery", &participant_listener_)),
         node_(client_options(options.dds), "world_server",
               options.dds.secured() ? &participant_listener_ : &node_listener_) {
     config_writer_ = node_.writer(node_.topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
@@ -504,7 +504,7 @@ class DistributedWorld : public TickDriver {
     const auto now = Clock::now();
     for (auto& [join, prefix] : joins) {  // a repeated join keeps the time of the first
       const auto [it, fresh] = pending_joins_.try_emplace({join.robot_id(), key_of(prefix)},
-                                                           PendingJoin{join, prefix, now});
+                                                          PendingJoin{join, prefix, now});
       if (!fresh) it->second.join = std::move(join);
     }
     Joins out;
@@ -512,7 +512,8 @@ class DistributedWorld : public TickDriver {
     for (auto it = pending_joins_.begin(); it != pending_joins_.end();) {
       const auto& [robot, participant] = it->first;
       const auto writers = inbox_.command_writers.find(robot);
-      if (robot >= n_ || (writers != inbox_.command_writers.end() && writers->second.count(participant))) {
+      if (robot >= n_ ||
+          (writers != inbox_.command_writers.end() && writers->second.count(participant))) {
         out.emplace_back(std::move(it->second.join), it->second.prefix);  // the table decides
         it = pending_joins_.erase(it);
       } else if (now - it->second.since > std::chrono::duration<double>(kJoinAuthorisationS)) {

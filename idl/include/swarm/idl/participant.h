@@ -63,8 +63,6 @@ struct DdsOptions {
   bool simple_discovery() const { return secured() || announce_to_world; }
 };
 
-
-
 /// Reads DdsOptions from the environment (SWARM_DOMAIN, SWARM_DISCOVERY=host:port), keeping
 /// `base`'s values for variables that are not set.
 DdsOptions dds_options_from_env(DdsOptions base);

@@ -26,8 +26,7 @@ inline SecurityFiles security_files(const std::string& dir, const std::string& i
   std::filesystem::path d = std::filesystem::absolute(dir, ec);
   if (ec) d = dir;
   const auto at = [&](const std::string& name) { return (d / name).string(); };
-  return {at("ca.pem"),          at(identity + ".pem"),
-          at(identity + ".key"), at("governance.p7s"),
+  return {at("ca.pem"), at(identity + ".pem"), at(identity + ".key"), at("governance.p7s"),
           at("permissions_" + identity + ".p7s")};
 }
 
