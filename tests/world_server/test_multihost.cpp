@@ -46,16 +46,9 @@ TEST_CASE(
     "a secured run across two hosts (network namespaces, over UDP) is the same run as in "
     "process",
     "[distributed][multihost][security]") {
-  if (geteuid() != 0 || !sh("ip -V") || !sh("tc -V")) {
-    std::printf("skipped: making network namespaces needs root and iproute2 (ip, tc)\n");
-    std::exit(kSkipped);
-  }
-  TwoHosts hosts;
-  if (!hosts.ok()) {
-    hosts.remove();
-    std::printf("skipped: cannot make two hosts here (network and mount namespaces, tmpfs)\n");
-    std::exit(kSkipped);
-  }
+  TwoHosts::skip_unless_possible();
+  TwoHosts hosts(2, 1);  // 2 ms delay, 1 % loss, each way
+  hosts.skip_unless_ok();
   Processes p(51);
   const std::string sc = p.write("two_hosts.yaml", small_scenario(4, 10.0));
   const std::string creds = (p.dir() / "credentials").string();
