@@ -22,11 +22,14 @@ target_include_directories(swarm_idl_generated SYSTEM PUBLIC ${gen_dir})
 target_link_libraries(swarm_idl_generated PUBLIC fastrtps fastcdr)
 set_target_properties(swarm_idl_generated PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(swarm_idl src/convert.cpp src/participant.cpp src/kept_segments.cpp)
+add_library(swarm_idl src/convert.cpp src/participant.cpp src/kept_segments.cpp
+  src/dead_owner_lock.cpp)
 add_library(swarm::idl ALIAS swarm_idl)
 target_include_directories(swarm_idl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(swarm_idl
   PUBLIC swarm_idl_generated swarm::run_layer spdlog::spdlog
   PRIVATE swarm_warnings)
-# Compiled into every executable that links swarm::idl (see the file for why).
-target_sources(swarm_idl INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src/fastdds_thread_id.cpp)
+# Compiled into every executable that links swarm::idl (see the files for why).
+target_sources(swarm_idl INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src/fastdds_thread_id.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/fastdds_dead_owner_lock.cpp)
+target_link_libraries(swarm_idl INTERFACE ${CMAKE_DL_LIBS})
