@@ -624,3 +624,26 @@ TEST_CASE("robots taken up again by a new agent are listed once as rejoined", "[
   drive(table, 1, kAgentA + 7, "p3");
   CHECK(table.robots_rejoined() == std::vector<RobotId>{1});
 }
+
+TEST_CASE("the time the world itself was stuck does not count towards a robot's loss", "[loss]") {
+  AgentTable table = lockstep(1);
+  drive(table, 0, kAgentA);
+  table.start_run();
+  table.begin_tick(1, 10.0);
+  CHECK(table.end_wait(11.0).lost.empty());  // silent since 10.0
+  table.world_stalled(4.0);                  // e.g. 4 s writing the run status
+  table.begin_tick(2, 15.1);
+  CHECK(table.end_wait(16.0).lost.empty());  // 6 s since 10.0, but only 2.0 s of waiting
+  table.begin_tick(3, 16.1);
+  const TickCommands tc = table.end_wait(16.2);
+  REQUIRE(tc.lost.size() == 1);
+  CHECK(tc.lost[0].second == "no command from its agent for 2.2 s");
+  // A stall between a tick's frames and the end of its wait counts neither.
+  AgentTable other = lockstep(1);
+  drive(other, 0, kAgentA);
+  other.start_run();
+  other.begin_tick(1, 10.0);
+  other.world_stalled(3.0);  // stuck writing the frames
+  CHECK(other.end_wait(14.0).lost.empty());
+  CHECK(other.active(0));
+}

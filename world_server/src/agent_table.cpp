@@ -90,6 +90,13 @@ void AgentTable::begin_tick(Tick t, double frames_sent_s) {
   for (Slot& slot : slots_) slot.this_tick = false;
 }
 
+void AgentTable::world_stalled(double s) {
+  frames_sent_s_ += s;  // the current tick's frames, if the stall came before they went out
+  for (Slot& slot : slots_) {
+    if (slot.silent_since_s) *slot.silent_since_s += s;
+  }
+}
+
 std::optional<CommandRejection> AgentTable::command(AgentCommand&& command) {
   const auto reject = [this](CommandRejection reason) {
     ++rejected_[to_string(reason)];

@@ -27,6 +27,7 @@
 #include "swarm/world/world_server_shell.h"
 #include "swarm/world/run_output.h"
 #include "swarm/world/scenario.h"
+#include "swarm/world/stall_watch.h"
 #include "swarm/world/tick_loop.h"
 #include "swarm_typesPubSubTypes.h"
 
@@ -40,6 +41,11 @@ namespace rtps = eprosima::fastrtps::rtps;
 constexpr int kExitScenarioError = 2;
 constexpr int kExitAgentsMissing = 3;
 constexpr double kFirstTickDeadline_s = 10.0;  // lockstep deadline of tick 0
+// A step of the world's own work (not a wait for others) that lasts longer is a stall, logged.
+constexpr auto kStallLimit = std::chrono::milliseconds(500);
+// The run status goes out at least this often, from a thread of its own while the tick thread
+// is busy or stuck: clients follow the world's liveness by it (idl::WorldWatch, FrameWatch).
+constexpr auto kStatusPeriod = std::chrono::milliseconds(250);
 
 std::atomic<bool> g_stop{false};
 
@@ -251,9 +257,12 @@ class DistributedWorld : public TickDriver {
     }
   }
 
+  ~DistributedWorld() { stop_liveness(); }
+
   int run() {
     const auto start = Clock::now();
     publish_status(0);
+    liveness_ = std::thread([this] { liveness(); });
     if (!wait_for_participants()) return kExitAgentsMissing;
     phase_ = 1;
     agents_.start_run();
@@ -263,6 +272,7 @@ class DistributedWorld : public TickDriver {
     publish_status(0);
     next_step_ = Clock::now();
     loop_.run(*this);
+    stall_.enter(loop_.world().tick(), "finishing the run", false, Clock::now());
     phase_ = 2;
     publish_status(loop_.world().tick());
     const double wall = std::chrono::duration<double>(Clock::now() - start).count();
@@ -288,6 +298,9 @@ class DistributedWorld : public TickDriver {
     const nlohmann::json summary = loop_.finish(wall, agents_.telemetry(), faults, extra);
     spdlog::info("finished {} ticks in {:.2f} s; trajectory_hash {}", loop_.world().tick(), wall,
                  summary["trajectory_hash"].get<std::string>());
+    if (const std::uint64_t n = stall_.stalls()) {
+      spdlog::warn("the world stalled {} time(s) in this run (see the lines \"stuck for\" above)", n);
+    }
     // Give agents a moment to see the finished status before the participant goes away.
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     return g_stop ? 130 : 0;
@@ -299,7 +312,9 @@ class DistributedWorld : public TickDriver {
   void control(Tick t, TickLoop& loop, std::vector<const ActuatorCommand*>& commands) override {
     // The tick opens before queued samples are handled: a late command of tick t-1 is stale now.
     agents_.begin_tick(t, seconds_now());
+    work(t, "handling joins and commands");
     handle_events();
+    work(t, "sensing and writing the frames");
     for (std::size_t r = 0; r < n_; ++r) {
       if (!agents_.active(static_cast<RobotId>(r))) continue;
       loop.sense(static_cast<RobotId>(r), frame_);
@@ -314,10 +329,12 @@ class DistributedWorld : public TickDriver {
                                      : Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                           std::chrono::duration<double>(wait_s));
     // Lockstep wakes up when every command can be in; realtime only at the period's end.
+    wait(t, "waiting for the commands");
     wait_until(
         deadline, [&] { return !realtime() && agents_.commands_missing() == 0; },
         [&] { return realtime() ? SIZE_MAX : std::max<std::size_t>(1, agents_.commands_missing()); });
     TickCommands decided = agents_.end_wait(seconds_now());
+    work(t, "stepping and routing");
     commands = std::move(decided.commands);
     if (!decided.missing.empty()) {
       std::string missing;
@@ -329,9 +346,11 @@ class DistributedWorld : public TickDriver {
   const std::vector<Telemetry>& telemetry() const override { return agents_.telemetry(); }
   // 3. The tick's broadcasts and true poses go to the bridge (and viewers).
   void route(Tick t, std::vector<CommRobot> senders, const std::vector<WallSegment>& walls) override {
+    work(t, "writing the world state");
     idl::to_dds(senders, walls, agents_.telemetry(), loop_.world().items(), session_, t,
                 world_state_sample_);
     world_state_writer_->write(&world_state_sample_);
+    work(t, "stepping the physics");
   }
   // After the physics step: the bridge's deliveries of tick t, waited for at most the deadline.
   bool deliveries(Tick t, Deliveries& out) override {
@@ -347,17 +366,24 @@ class DistributedWorld : public TickDriver {
       }
       bridge_was_present_ = present;
     }
-    return present && wait_until(deadline, [&] { return take_deliveries(t, out); });
+    wait(t, "waiting for the deliveries");
+    const bool got = present && wait_until(deadline, [&] { return take_deliveries(t, out); });
+    work(t, "recording");
+    return got;
   }
   void after_tick(Tick t) override {
+    work(t, "writing the run status");
     // Every 10 ticks, and at least twice a second: agents and bridge take a silent world for
-    // a dead one.
-    if ((t + 1) % 10 == 0 || t + 1 == scenario_.ticks() ||
-        Clock::now() - last_status_ > std::chrono::milliseconds(500)) {
-      publish_status(t + 1);
+    // a dead one, and follow its tick (the liveness thread repeats the latest in between).
+    bool due = (t + 1) % 10 == 0 || t + 1 == scenario_.ticks();
+    {
+      std::lock_guard<std::mutex> lock(status_mutex_);
+      due = due || Clock::now() - last_tick_status_ > std::chrono::milliseconds(500);
     }
+    if (due) publish_status(t + 1);
     if (realtime()) {
       next_step_ += period();
+      wait(t, "waiting for the next period");
       std::this_thread::sleep_until(next_step_);
     }
   }
@@ -378,6 +404,50 @@ class DistributedWorld : public TickDriver {
     o.lease_s = std::max(o.lease_s, idl::kLongLeaseS);
     return o;
   }
+  // The tick thread starts a step of its own work (work) or a wait for other processes, bounded
+  // by a deadline (wait). A step of its work that took past the stall limit is time the world,
+  // not the agents, was silent: it does not count towards their loss.
+  void work(Tick t, const char* what) { enter(t, what, false); }
+  void wait(Tick t, const char* what) { enter(t, what, true); }
+  void enter(Tick t, const char* what, bool waiting) {
+    const auto now = Clock::now();
+    if (!step_waiting_) {
+      const double took_s = std::chrono::duration<double>(now - step_since_).count();
+      if (now - step_since_ > kStallLimit) agents_.world_stalled(took_s);
+    }
+    step_since_ = now;
+    step_waiting_ = waiting;
+    stall_.enter(static_cast<std::uint64_t>(t), what, waiting, now);
+  }
+
+  // The liveness thread: logs the world's stalls, and sends the run status again whenever the
+  // tick thread has not for kStatusPeriod (it may be stuck in a write that Fast DDS delays).
+  void liveness() {
+    std::unique_lock<std::mutex> lock(liveness_mutex_);
+    while (!liveness_stop_) {
+      liveness_changed_.wait_for(lock, std::chrono::milliseconds(100));
+      if (liveness_stop_) break;
+      if (const auto line = stall_.check(Clock::now())) spdlog::warn("{}", *line);
+      std::optional<swarm_dds::RunStatus> again;
+      {
+        std::lock_guard<std::mutex> status_lock(status_mutex_);
+        if (Clock::now() - last_status_ > kStatusPeriod) {
+          again = status_sample_;
+          last_status_ = Clock::now();
+        }
+      }
+      if (again) status_writer_->write(&*again);
+    }
+  }
+  void stop_liveness() {
+    {
+      std::lock_guard<std::mutex> lock(liveness_mutex_);
+      liveness_stop_ = true;
+    }
+    liveness_changed_.notify_all();
+    if (liveness_.joinable()) liveness_.join();
+  }
+
   bool realtime() const { return scenario_.clock.mode == "realtime"; }
   Clock::duration period() const {
     return std::chrono::duration_cast<Clock::duration>(
@@ -391,18 +461,34 @@ class DistributedWorld : public TickDriver {
   // commands wake the loop only once `commands_wanted()` of them are in.
   template <typename F, typename W = std::size_t (*)()>
   bool wait_until(Clock::time_point deadline, F&& done, W&& commands_wanted = [] { return std::size_t{1}; }) {
-    for (;;) {
+    for (auto before = Clock::now();;) {
       handle_events();
       if (done()) return true;
       if (Clock::now() >= deadline || g_stop) return false;
       const std::size_t wanted = commands_wanted();
-      std::unique_lock<std::mutex> lock(inbox_.mutex);
-      inbox_.commands_wanted = wanted;
-      if (inbox_.commands.size() < wanted && inbox_.joins.empty() &&
-          inbox_.deliveries.empty() && inbox_.dropped.empty()) {
-        inbox_.changed.wait_until(lock, std::min(deadline, Clock::now() + std::chrono::milliseconds(50)));
+      const auto until = std::min(deadline, Clock::now() + std::chrono::milliseconds(50));
+      {
+        std::unique_lock<std::mutex> lock(inbox_.mutex);
+        inbox_.commands_wanted = wanted;
+        if (inbox_.commands.size() < wanted && inbox_.joins.empty() &&
+            inbox_.deliveries.empty() && inbox_.dropped.empty()) {
+          inbox_.changed.wait_until(lock, until);
+        }
+        inbox_.commands_wanted = 1;
       }
-      inbox_.commands_wanted = 1;
+      // A round that took far longer than its wait: this process was stopped or starved (or a
+      // write in handle_events() was held up). That time is the world's, not the agents': it
+      // counts neither towards their loss nor against the deadline.
+      const auto now = Clock::now();
+      if (now - std::max(until, before) > kStallLimit) {
+        const auto lost = now - std::max(until, before);
+        const double lost_s = std::chrono::duration<double>(lost).count();
+        spdlog::warn("tick {}: the world was held up for {:.1f} s while it waited (stopped, "
+                     "starved, or a write held up)", loop_.world().tick(), lost_s);
+        agents_.world_stalled(lost_s);
+        deadline += std::chrono::duration_cast<Clock::duration>(lost);
+      }
+      before = now;
     }
   }
 
@@ -602,7 +688,6 @@ class DistributedWorld : public TickDriver {
   }
 
   void publish_status(Tick tick) {
-    last_status_ = Clock::now();
     swarm_dds::RunStatus s;
     s.world_session(session_);
     s.tick(tick);
@@ -610,6 +695,11 @@ class DistributedWorld : public TickDriver {
     s.phase(static_cast<std::uint8_t>(phase_));
     s.robots_joined(static_cast<std::uint32_t>(joined_));
     s.robots_expected(static_cast<std::uint32_t>(n_));
+    {
+      std::lock_guard<std::mutex> lock(status_mutex_);
+      status_sample_ = s;
+      last_status_ = last_tick_status_ = Clock::now();
+    }
     status_writer_->write(&s);
     if (!options_.out.empty()) {
       const std::string path = options_.out + "/status.json";
@@ -665,7 +755,17 @@ class DistributedWorld : public TickDriver {
   int phase_ = 0;
   std::size_t joined_ = 0;
   bool bridge_was_present_ = false;
-  Clock::time_point last_status_{};
+  Clock::time_point last_status_{};       // any status sent (guarded by status_mutex_)
+  Clock::time_point last_tick_status_{};  // the tick thread's latest (guarded by status_mutex_)
+  std::mutex status_mutex_;
+  swarm_dds::RunStatus status_sample_;  // the latest status sent (guarded by status_mutex_)
+  StallWatch stall_{kStallLimit};
+  Clock::time_point step_since_ = Clock::now();
+  bool step_waiting_ = true;
+  std::thread liveness_;
+  std::mutex liveness_mutex_;
+  std::condition_variable liveness_changed_;
+  bool liveness_stop_ = false;
   Clock::time_point next_step_{};
   SensorFrame frame_;
   swarm_dds::SensorFrame frame_sample_;

@@ -93,6 +93,9 @@ class AgentTable {
   /// Tick t opens: its frames went out at `frames_sent_s`. Commands of earlier ticks no longer
   /// count as this tick's.
   void begin_tick(Tick t, double frames_sent_s);
+  /// The world itself was stuck for `s` seconds (a step of its own work, not a wait for the
+  /// agents): that time does not count towards any robot's loss.
+  void world_stalled(double s);
   /// Takes a command (std::nullopt) or says why not (and counts it by reason). Only the
   /// participant that joined for a robot may drive it: a command from any other (e.g. one that
   /// read the sessions off the public join topic) is an impostor's. Resets the robot's silence
