@@ -17,6 +17,7 @@
 #include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
+#include "swarm/idl/shared_memory_ports.h"
 #include "swarm/idl/world_watch.h"
 #include "swarm/world/scenario.h"
 #include "swarm_typesPubSubTypes.h"
@@ -33,7 +34,11 @@ class Bridge : public dds::DataReaderListener {
  public:
   Bridge(const idl::DdsOptions& options, double give_up_s)
       : give_up_(give_up_s, Clock::now()), give_up_s_(give_up_s),
-        participant_listener_("comm_bridge"), options_(options) {}
+        participant_listener_("comm_bridge"), options_(options) {
+    if (options_.local()) {  // a silent world whose process lives stalls (idl::WorldWatch)
+      watch_.follow_world_process([port = options_.port()] { return idl::port_reader_pid(port); });
+    }
+  }
 
   void on_data_available(dds::DataReader* reader) override {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -92,6 +97,15 @@ class Bridge : public dds::DataReaderListener {
     while (!g_stop && !finished_) {
       changed_.wait_for(lock, std::chrono::milliseconds(100));
       if (gave_up()) return idl::kExitGaveUp;
+      if (watch_.stalled(Clock::now()) != world_stall_reported_) {
+        world_stall_reported_ = !world_stall_reported_;
+        if (world_stall_reported_) {
+          spdlog::warn("comm bridge: nothing from the world for {:.1f} s, but its process lives: "
+                       "waiting for it", watch_.silent_s(Clock::now()));
+        } else {
+          spdlog::info("comm bridge: the world is heard again");
+        }
+      }
       // A restarted world, or silence from one heard before: start over with a new
       // participant (see idl::WorldWatch for why Fast DDS needs that).
       if (const auto why = watch_.restart_due(Clock::now())) {
@@ -185,6 +199,7 @@ class Bridge : public dds::DataReaderListener {
   idl::WorldWatch watch_{std::chrono::seconds(3)};
   idl::LoggingParticipantListener participant_listener_;
   idl::DdsOptions options_;
+  bool world_stall_reported_ = false;  // the world is silent and its process lives
   std::unique_ptr<idl::DdsNode> node_;
   dds::DataWriter* deliveries_writer_ = nullptr;
   dds::DataReader* config_reader_ = nullptr;

@@ -24,6 +24,7 @@
 #include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
+#include "swarm/idl/shared_memory_ports.h"
 #include "swarm/idl/world_watch.h"
 #include "swarm/world/scenario.h"
 #include "swarm_typesPubSubTypes.h"
@@ -68,9 +69,13 @@ class Agent : public AgentLink {
         status_listener_([this](const swarm_dds::RunStatus& s) { on_status(s); }),
         frame_listener_([this](const swarm_dds::SensorFrame& f) { on_frame(f); }),
         dds_options_(options.dds),
-        watch_(seconds(options.rejoin_s)) {
+        watch_(seconds(options.rejoin_s)),
+        frames_(seconds(options.rejoin_s)) {
     std::random_device rd;
     agent_session_ = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^ static_cast<std::uint64_t>(getpid());
+    if (dds_options_.local()) {
+      watch_.follow_world_process([port = dds_options_.port()] { return idl::port_reader_pid(port); });
+    }
   }
 
   // (Re)creates the participant and its endpoints once the world is up; false if stopped
@@ -144,6 +149,16 @@ class Agent : public AgentLink {
           driver_.can_join()) {
         send_join();
       }
+      // A silent world whose process lives stalls: wait for it (idl::WorldWatch), saying so.
+      if (watch_.stalled(Clock::now()) != world_stall_reported_) {
+        world_stall_reported_ = !world_stall_reported_;
+        if (world_stall_reported_) {
+          spdlog::warn("robot {}: nothing from the world for {:.1f} s, but its process lives: "
+                       "waiting for it", id_, watch_.silent_s(Clock::now()));
+        } else {
+          spdlog::info("robot {}: the world is heard again", id_);
+        }
+      }
       // A restarted world, or silence from one heard before: start over with a new
       // participant (see idl::WorldWatch for why Fast DDS needs that).
       if (const auto why = watch_.restart_due(Clock::now())) {
@@ -161,10 +176,14 @@ class Agent : public AgentLink {
         last_join_ = Clock::time_point{};
         continue;
       }
-      // No frame for a while during a run: the world may have dropped this robot (e.g. after
-      // the process was stopped); ask to join again, which restarts the controller.
-      if (joined_ && running_ && Clock::now() - last_frame_ > seconds(rejoin_s_)) {
-        spdlog::warn("robot {}: no frame for {:.1f} s, joining again", id_, rejoin_s_);
+      // The world has gone on without this robot for a while (its status says it finished
+      // ticks that brought no frame here): it dropped the robot (e.g. after the process was
+      // stopped); ask to join again, which restarts the controller. A world that stalls
+      // between ticks is not going on: however long, that is no reason (idl::FrameWatch).
+      if (joined_ && running_ && frames_.rejoin_due(Clock::now())) {
+        spdlog::warn("robot {}: the world is at tick {} and no frame came after tick {} for "
+                     "{:.1f} s: joining again", id_, frames_.world_tick(), frames_.last_frame_tick(),
+                     rejoin_s_);
         joined_ = false;
         last_join_ = Clock::time_point{};
       }
@@ -308,7 +327,7 @@ class Agent : public AgentLink {
   void confirm_join() {
     starting_ = false;
     joined_ = true;
-    last_frame_ = Clock::now();
+    frames_.joined();
     send_join(true);
     spdlog::info("robot {}: joined world session {:016x} with controller {}", id_,
                  config_->world_session(), scenario_->controller.name);
@@ -348,8 +367,9 @@ class Agent : public AgentLink {
     if (!heard_from_world(s.world_session(), true)) return;
     if (!config_ || s.world_session() != config_->world_session()) return;
     const bool running = s.phase() == 1;
-    if (running && !running_) last_frame_ = Clock::now();  // the watchdog starts with the run
+    if (running && !running_) frames_.joined();  // the watchdog starts with the run
     running_ = running;
+    if (running) frames_.status(s.tick(), Clock::now());
     watch_.set_running(running);
     if (s.phase() == 2) {
       if (rejections_dirty_) publish_rejections();
@@ -365,7 +385,7 @@ class Agent : public AgentLink {
         sample.robot_id() != id_) {
       return;
     }
-    last_frame_ = Clock::now();
+    frames_.frame(sample.tick());
     watch_.set_running(true);
     const SensorFrame frame = idl::from_dds(sample);
     if (driver_.step(frame, command_, telemetry_)) {
@@ -405,6 +425,7 @@ class Agent : public AgentLink {
   std::optional<Scenario> scenario_;  // the world's resolved scenario, from config_
   bool joined_ = false, running_ = false, finished_ = false, refused_ = false;
   bool starting_ = false;  // a join was accepted; the driver's controller is starting
+  bool world_stall_reported_ = false;  // the world is silent and its process lives
   bool failed_ = false;    // the driver ended the shell (fail())
   int fail_code_ = 1;
   std::map<std::string, std::uint64_t> rejections_;  // the driver's, as last reported
@@ -412,7 +433,7 @@ class Agent : public AgentLink {
   bool connected_ = true;  // false while the participant is being replaced
   std::string refusal_;
   std::uint64_t steps_ = 0;
-  Clock::time_point last_frame_{}, last_join_{};
+  Clock::time_point last_join_{};
   Clock::time_point last_wait_report_ = Clock::now();
   Telemetry telemetry_;
   ActuatorCommand command_;
@@ -426,6 +447,7 @@ class Agent : public AgentLink {
   CallbackListener<swarm_dds::SensorFrame> frame_listener_;
   idl::DdsOptions dds_options_;
   idl::WorldWatch watch_;
+  idl::FrameWatch frames_;  // whether the world goes on without this robot
   std::unique_ptr<idl::DdsNode> node_;
   dds::DataWriter* join_writer_ = nullptr;
   dds::DataWriter* command_writer_ = nullptr;
@@ -459,7 +481,9 @@ class InProcessDriver : public RobotDriver {
 void swarm::add_agent_shell_options(CLI::App& app, AgentShellOptions& o) {
   app.add_option("--id", o.id, "Robot id to drive")->required();
   idl::add_dds_options(app, o.dds, "--discovery", "World server address");
-  app.add_option("--rejoin-after", o.rejoin_s, "Join again after this long without a frame, s")
+  app.add_option("--rejoin-after", o.rejoin_s,
+                 "Join again once the world's status has gone on this long without frames for "
+                 "this robot, s")
       ->capture_default_str();
   app.add_option("--log", o.log_file, "Log file");
   o.give_up_s = idl::kDefaultGiveUpS;

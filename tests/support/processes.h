@@ -144,6 +144,8 @@ class Processes {
     return -1;
   }
   int wait_world(double timeout_s = 120) { return wait(world_, timeout_s); }
+  /// The latest world server's pid.
+  pid_t world_pid() const { return world_; }
 
   // The world's tick from its status file (-1 before it runs).
   long tick() const {

@@ -6,17 +6,21 @@
 #include <spawn.h>
 #include <sys/file.h>
 #include <sys/mman.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -69,6 +73,69 @@ TEST_CASE("a client starts over on a new world session and when a world stream f
   w.set_running(true);
   CHECK_FALSE(w.silent(t0 + 1h + 5s));
   CHECK(w.silent(t0 + 1h + 5s + 1ms));
+}
+
+TEST_CASE("a client waits for a silent world whose process lives, and starts over once that process is gone or another",
+          "[distributed][world_watch]") {
+  using namespace std::chrono_literals;
+  swarm::idl::WorldWatch w(3s);
+  int reader = 1234;  // the pid that reads the world's discovery port
+  w.follow_world_process([&] { return reader; });
+  const swarm::idl::WorldWatch::Clock::time_point t0{};
+  w.connected();
+  w.set_running(true);
+  CHECK(w.heard(7, t0, true));
+  // Silent for 10 s while its process lives: a world that stalls, not a dead one.
+  CHECK(w.silent(t0 + 10s));
+  CHECK(w.stalled(t0 + 10s));
+  CHECK_FALSE(w.restart_due(t0 + 10s));
+  CHECK(w.silent_s(t0 + 10s) == Approx(10.0));
+  // Heard again: neither.
+  CHECK(w.heard(7, t0 + 11s, true));
+  CHECK_FALSE(w.stalled(t0 + 12s));
+  // Its process gone, or another world's on the port: start over.
+  reader = 0;
+  CHECK(w.restart_due(t0 + 15s) == std::string("nothing from the world"));
+  reader = 999;
+  CHECK(w.restart_due(t0 + 15s) == std::string("nothing from the world"));
+  // A new participant remembers the process it hears first.
+  w.connected();
+  w.set_running(true);
+  CHECK(w.heard(8, t0 + 20s, true));
+  CHECK(w.stalled(t0 + 24s));
+}
+
+TEST_CASE("an agent joins again only when the world's status goes on without its frames, never while the world stalls",
+          "[distributed][world_watch]") {
+  using namespace std::chrono_literals;
+  swarm::idl::FrameWatch f(3s);
+  const swarm::idl::FrameWatch::Clock::time_point t0{};
+  f.status(100, t0);
+  f.joined();  // frames from tick 100 on
+  f.frame(100);
+  f.status(101, t0 + 100ms);  // tick 100 done; the frame of 101 comes next
+  CHECK_FALSE(f.rejoin_due(t0 + 1h));
+  // The world stalls between two ticks for ever: its status stays at 101 (repeated by its
+  // liveness thread), no frame comes, and no rejoin is due, however long.
+  f.status(101, t0 + 10s);
+  CHECK_FALSE(f.rejoin_due(t0 + 1h));
+  // A lost frame is forgiven by the next one.
+  f.status(103, t0 + 11s);
+  f.frame(103);
+  f.status(104, t0 + 12s);
+  CHECK_FALSE(f.rejoin_due(t0 + 20s));
+  // The world goes on without this robot (it dropped it): due once that lasted 3 s.
+  f.status(106, t0 + 30s);
+  CHECK_FALSE(f.rejoin_due(t0 + 33s));
+  f.status(150, t0 + 33s);
+  CHECK(f.rejoin_due(t0 + 33s + 1ms));
+  CHECK(f.world_tick() == 150);
+  CHECK(f.last_frame_tick() == 103);
+  // Joined again: its frames start with the world's tick.
+  f.joined();
+  CHECK_FALSE(f.rejoin_due(t0 + 40s));
+  f.status(151, t0 + 40s);
+  CHECK_FALSE(f.rejoin_due(t0 + 50s));
 }
 
 TEST_CASE("a shared-memory port's reader is alive while it holds its lock, and mappings are seen",
@@ -435,4 +502,118 @@ TEST_CASE("a restarted world is a new session: agents and bridge reset and the r
   REQUIRE(s["robots_lost"].empty());
   // A fresh session: the same run as an uninterrupted one of the second scenario.
   CHECK(s["trajectory_hash"] == read_json(p.run_in_process(second) / "summary.json")["trajectory_hash"]);
+}
+
+namespace {
+
+// A process that maps the world's shared-memory ports (its user-data port, which every agent's
+// commands go to, its discovery-metatraffic port and its discovery server's port), locks every
+// free process-shared mutex Fast DDS keeps in them, as an agent killed inside a write to the
+// world does, and is then killed. Returns how many it held.
+int die_holding_the_worlds_port_locks(int domain) {
+  namespace idl = swarm::idl;
+  const int meta = idl::metatraffic_port(domain, idl::kWorldParticipantId);
+  int ready[2];
+  REQUIRE(::pipe(ready) == 0);
+  const pid_t child = ::fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    int held = 0;
+    for (const int port : {meta + 1, meta, idl::kDiscoveryPortBase + domain}) {
+      const int fd = ::open(idl::shared_memory_port_file(port).c_str(), O_RDWR);
+      struct stat st {};
+      if (fd < 0 || ::fstat(fd, &st) != 0) continue;
+      void* base = ::mmap(nullptr, st.st_size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+      if (base == MAP_FAILED) continue;
+      // The port's node (its queue's mutex, its condition's list mutex) is near the start.
+      const std::size_t scan = std::min<std::size_t>(st.st_size, 64 * 1024);
+      for (std::size_t off = 0; off + sizeof(pthread_mutex_t) <= scan; off += 8) {
+        auto* m = reinterpret_cast<pthread_mutex_t*>(static_cast<char*>(base) + off);
+        const auto& d = m->__data;
+        const bool free_shared_mutex = d.__kind == 128 && d.__lock == 0 && d.__count == 0 &&
+                                       d.__owner == 0 && d.__nusers == 0 && d.__spins == 0 &&
+                                       d.__list.__prev == nullptr && d.__list.__next == nullptr;
+        if (free_shared_mutex && ::pthread_mutex_trylock(m) == 0) ++held;
+      }
+    }
+    if (::write(ready[1], &held, sizeof held) != sizeof held) ::_exit(1);
+    for (;;) ::pause();
+  }
+  int held = 0;
+  REQUIRE(::read(ready[0], &held, sizeof held) == sizeof held);
+  ::close(ready[0]);
+  ::close(ready[1]);
+  ::kill(child, SIGKILL);
+  ::waitpid(child, nullptr, 0);
+  return held;
+}
+
+}  // namespace
+
+TEST_CASE("a world that stalls loses no robot: a process that died holding its ports' locks, and a world stopped for 5 s",
+          "[distributed][faults][stall]") {
+  Processes p(48);
+  const std::string sc = p.write("stall.yaml", small_scenario(6, 300.0));
+  p.start_world(sc);
+  p.start_bridge();
+  for (int r = 0; r < 6; ++r) p.start_agent(r);
+  REQUIRE(p.wait_for_tick(100));
+  SECTION("a dead process holds the locks of the world's shared-memory ports") {
+    // Without the take-over every lock of those ports waited 1 s and failed, the world's ports
+    // were re-created under it, and it heard nobody: every robot was lost.
+    CHECK(die_holding_the_worlds_port_locks(48) >= 3);
+    REQUIRE(p.wait_world() == 0);
+    CHECK(slurp(p.dir() / "world.log").find("took over a shared-memory lock") != std::string::npos);
+  }
+  SECTION("the world's process is stopped for 5 s") {
+    // Without following the world's process, agents and bridge took the silent world for dead
+    // after 3 s and replaced their participants, whose Fast DDS found the stopped world's ports
+    // frozen and re-created them: the world then heard nobody.
+    const long stopped_at = p.tick();
+    ::kill(p.world_pid(), SIGSTOP);
+    std::this_thread::sleep_for(std::chrono::seconds(5));
+    ::kill(p.world_pid(), SIGCONT);
+    REQUIRE(p.wait_world() == 0);
+    CHECK(p.tick() > stopped_at);
+    CHECK(slurp(p.dir() / "agent0-1.log").find("but its process lives: waiting for it") !=
+          std::string::npos);
+    CHECK(slurp(p.dir() / "bridge.log").find("the world is heard again") != std::string::npos);
+  }
+  const auto s = p.summary();
+  INFO("world log:\n" << slurp(p.dir() / "world.log"));
+  CHECK(s["ticks"] == 3000);
+  CHECK(s["robots_lost"].empty());
+  CHECK(s["robots_rejoined"].empty());
+}
+
+TEST_CASE("agents killed by the dozen at once make no live robot lost, in a few rounds",
+          "[distributed][faults][mass_kill]") {
+  // The issue's fault, smaller: 40 agents, 16 killed together mid-run; tools/bench_mass_kill.sh
+  // repeats it at 50 agents for the rate.
+  constexpr int kRobots = 40, kKilled = 16, kRounds = 3;
+  const std::string scenario = std::string(SWARM_SOURCE_DIR) + "/scenarios/random_walk.yaml";
+  for (int round = 0; round < kRounds; ++round) {
+    Processes p(47);
+    p.start_world(scenario, {"--set", "robots.count=" + std::to_string(kRobots), "--set",
+                             "duration_s=40", "--seed", std::to_string(round + 1)});
+    p.start_bridge();
+    std::vector<pid_t> agents;
+    for (int r = 0; r < kRobots; ++r) agents.push_back(p.start_agent(r));
+    REQUIRE(p.wait_for_tick(100));
+    std::set<int> killed;
+    for (int k = 0; k < kKilled; ++k) killed.insert((k * 5 + round * 3) % kRobots);
+    for (int r : killed) ::kill(agents[r], SIGKILL);
+    REQUIRE(p.wait_world() == 0);
+    const auto s = p.summary();
+    std::set<int> lost;
+    for (const auto& r : s["robots_lost"]) lost.insert(r.get<int>());
+    std::vector<int> false_losses;
+    std::set_difference(lost.begin(), lost.end(), killed.begin(), killed.end(),
+                        std::back_inserter(false_losses));
+    INFO("round " << round << ": lost " << s["robots_lost"].dump() << "\nworld log:\n"
+                  << slurp(p.dir() / "world.log"));
+    CHECK(false_losses.empty());
+    CHECK(lost == killed);
+    CHECK(s["ticks"] == 400);
+  }
 }

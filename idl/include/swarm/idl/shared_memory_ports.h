@@ -19,6 +19,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <string>
@@ -68,6 +69,25 @@ inline PortReader port_reader(int port) {
     }
   }
   return PortReader::dead;
+}
+
+/// The pid of the process that reads port `port` (holds its lock file), read off /proc/locks;
+/// 0 when none does.
+inline int port_reader_pid(int port) {
+  struct stat st {};
+  if (::stat((shared_memory_port_file(port) + "_el").c_str(), &st) != 0) return 0;
+  const std::string file = " " + proc_locks_file_id(st) + " ";
+  std::ifstream locks("/proc/locks");
+  std::string line;
+  while (std::getline(locks, line)) {
+    if (line.find(file) == std::string::npos || line.find("FLOCK") == std::string::npos) continue;
+    // "3: FLOCK  ADVISORY  WRITE 2351 00:19:1234 0 EOF": the pid precedes the file.
+    const auto at = line.find(file);
+    const auto start = line.rfind(' ', at - 1);
+    if (start == std::string::npos) return 0;
+    return std::atoi(line.c_str() + start + 1);
+  }
+  return 0;
 }
 
 /// Whether a process other than this one maps port `port`'s segment, or a removed copy of it.

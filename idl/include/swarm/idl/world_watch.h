@@ -2,10 +2,12 @@
 // When a client of the world (an agent, the comm bridge) must start over with a new DDS
 // participant. Header-only and free of DDS, so the rule is unit-tested on its own.
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -27,6 +29,13 @@ namespace swarm::idl {
 /// hundred agents join, an agent can have its configuration seconds before its status stream
 /// is matched. A new participant waits for a world as long as it takes (clients create it only
 /// once a discovery server is up, see wait_for_discovery_server()).
+///
+/// On one host a silent world need not be a dead one: a world that stalls (a process stopped, a
+/// write that Fast DDS holds up) is silent too, and replacing the participant then is harmful:
+/// the new participant's Fast DDS tests the stalled world's ports, finds their listener frozen
+/// and re-creates them, after which the world hears nobody (seen: 30 robots lost). So with
+/// follow_world_process() a silence counts only once the process that served the world this
+/// participant heard (the reader of the discovery port) is gone or another.
 class WorldWatch {
  public:
   using Clock = std::chrono::steady_clock;
@@ -36,7 +45,17 @@ class WorldWatch {
       : silence_(silence), waiting_silence_(waiting_silence) {}
 
   /// A (new) participant was made: nothing is heard on it yet.
-  void connected() { heard_since_connect_ = stream_heard_ = new_session_ = running_ = false; }
+  void connected() {
+    heard_since_connect_ = stream_heard_ = new_session_ = running_ = false;
+    world_pid_ = 0;
+  }
+
+  /// On one host: `reader_pid()` gives the pid of the process that serves the world (the reader
+  /// of the discovery port; 0: none). The pid heard first on a participant is remembered; while
+  /// that process lives, silence is a stall, not a death.
+  void follow_world_process(std::function<int()> reader_pid) {
+    reader_pid_ = std::move(reader_pid);
+  }
 
   /// Whether the world's run is on (its status says so, or frames come), as the client last
   /// heard; not yet after connected().
@@ -53,6 +72,7 @@ class WorldWatch {
       return false;
     }
     session_ = session;
+    if (!heard_since_connect_ && reader_pid_) world_pid_ = reader_pid_();
     heard_since_connect_ = true;
     if (stream) {
       stream_heard_ = true;
@@ -61,9 +81,20 @@ class WorldWatch {
     return true;
   }
 
-  /// The client should start over now: a world stream it heard on this participant is silent.
+  /// A world stream heard on this participant has been silent too long at `now` (whether the
+  /// world died or stalls).
   bool silent(Clock::time_point now) const {
     return stream_heard_ && now - last_heard_ > (running_ ? silence_ : waiting_silence_);
+  }
+
+  /// Silent at `now`, but the world's process lives: the world stalls (follow_world_process()).
+  bool stalled(Clock::time_point now) const {
+    return silent(now) && world_pid_ != 0 && reader_pid_ && reader_pid_() == world_pid_;
+  }
+
+  /// How long the world has been silent at `now` (0 before any stream sample).
+  double silent_s(Clock::time_point now) const {
+    return stream_heard_ ? std::chrono::duration<double>(now - last_heard_).count() : 0.0;
   }
 
   /// This participant heard a new world session and must be replaced.
@@ -76,7 +107,7 @@ class WorldWatch {
       std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(*session_));
       return "new world session " + std::string(hex);
     }
-    if (silent(now)) return std::string("nothing from the world");
+    if (silent(now) && !stalled(now)) return std::string("nothing from the world");
     return std::nullopt;
   }
 
@@ -91,6 +122,55 @@ class WorldWatch {
   bool stream_heard_ = false;
   bool new_session_ = false;  // heard on this participant; cleared by connected()
   Clock::time_point last_heard_{};
+  std::function<int()> reader_pid_;
+  int world_pid_ = 0;  // the world's process as first heard on this participant (0: unknown)
+};
+
+/// When an agent that drives a robot should ask to join again because the world goes on
+/// without it (it dropped the robot, e.g. after the agent was stopped past the lease). It
+/// follows the world's own liveness, its run status, rather than a fixed time without frames:
+/// the clock runs only while the status says the world has finished ticks this agent got no
+/// frame for (status tick t + 1 follows tick t; the frames of t + 1 come next), so a world that
+/// stalls between ticks, however long, starts no clock, and a silent world is WorldWatch's
+/// business. A lost frame (best effort) is forgiven by the next one.
+class FrameWatch {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  /// The world must have gone on without this robot for `after` before a rejoin is due.
+  explicit FrameWatch(Clock::duration after) : after_(after) {}
+
+  /// The world accepted this agent's join: its frames start with the world's current tick.
+  void joined() {
+    last_frame_tick_ = world_tick_;
+    behind_since_.reset();
+  }
+  /// The frame of tick `tick` arrived.
+  void frame(std::uint64_t tick) {
+    last_frame_tick_ = std::max(last_frame_tick_, tick);
+    behind_since_.reset();
+  }
+  /// The world's run status says it is at tick `tick` (its ticks before that are done) at `now`.
+  void status(std::uint64_t tick, Clock::time_point now) {
+    world_tick_ = tick;
+    if (tick > last_frame_tick_ + 1) {
+      if (!behind_since_) behind_since_ = now;
+    } else {
+      behind_since_.reset();
+    }
+  }
+  /// The world has gone on without this robot for longer than `after` at `now`.
+  bool rejoin_due(Clock::time_point now) const {
+    return behind_since_ && now - *behind_since_ > after_;
+  }
+  /// The world's latest tick as its status said, and the tick of the latest frame.
+  std::uint64_t world_tick() const { return world_tick_; }
+  std::uint64_t last_frame_tick() const { return last_frame_tick_; }
+
+ private:
+  Clock::duration after_;
+  std::uint64_t world_tick_ = 0, last_frame_tick_ = 0;
+  std::optional<Clock::time_point> behind_since_;
 };
 
 /// How long a client waits for a world before it gives up (--give-up-after): counted from its

@@ -66,7 +66,7 @@ struct AgentShellOptions {
   RobotId id = 0;                   ///< the robot to drive
   idl::DdsOptions dds;              ///< domain, world address, lease
   std::string log_file;             ///< log file (empty: stderr)
-  double rejoin_s = 3.0;            ///< join again after this long without a frame, s
+  double rejoin_s = 3.0;            ///< join again once the world went on this long without us, s
   double give_up_s = 0;             ///< exit after this long without a world, s
   std::int64_t nan_tick = -1;       ///< fault injection: the tick whose command carries NaN
 };
