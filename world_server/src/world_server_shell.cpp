@@ -272,7 +272,7 @@ class DistributedWorld : public TickDriver {
     publish_status(0);
     next_step_ = Clock::now();
     loop_.run(*this);
-    stall_.enter(loop_.world().tick(), "finishing the run", false, Clock::now());
+    wait(loop_.world().tick(), "finishing the run");  // not watched: recordings take their time
     phase_ = 2;
     publish_status(loop_.world().tick());
     const double wall = std::chrono::duration<double>(Clock::now() - start).count();
@@ -480,7 +480,7 @@ class DistributedWorld : public TickDriver {
       // write in handle_events() was held up). That time is the world's, not the agents': it
       // counts neither towards their loss nor against the deadline.
       const auto now = Clock::now();
-      if (now - std::max(until, before) > kStallLimit) {
+      if (phase_ == 1 && now - std::max(until, before) > kStallLimit) {
         const auto lost = now - std::max(until, before);
         const double lost_s = std::chrono::duration<double>(lost).count();
         spdlog::warn("tick {}: the world was held up for {:.1f} s while it waited (stopped, "
