@@ -30,18 +30,18 @@ NestDecision NestInteractions::sort(const SensorFrame& frame, bool use_answers, 
       continue;
     }
     const Belief source{
-        to_odometric(pose_at_send, receive_area(m.shared, r.range_m, r.bearing_rad)),
-        m.confidence};
+        to_odometric(pose_at_send, receive_area(m.shared, r.range_m, r.bearing_rad)), m.confidence};
     if (use_answers) {
       auto it = std::lower_bound(known_.begin(), known_.end(), r.sender,
                                  [](const Known& k, RobotId id) { return k.sender < id; });
-      if (it == known_.end() || it->sender != r.sender) it = known_.insert(it, Known{r.sender, source, step_});
+      if (it == known_.end() || it->sender != r.sender)
+        it = known_.insert(it, Known{r.sender, source, step_});
       it->source = source;
       it->answered = step_;
     }
     if (use_answers && is_committed &&
         (source.position - own.position).norm() <= params.same_source_radius_m) {
-      out.push_back(r);  // about its own source: aggregated
+      out.push_back(r);         // about its own source: aggregated
     } else if (m.needs != 0) {  // keep the call, drop the answer
       SocialMessage only_call;
       only_call.needs = m.needs;

@@ -46,9 +46,11 @@ std::vector<ParamSpec> NssForagingController::parameters() const {
   p.push_back(number_param("p_abandon", 0.001, 0.0, 1.0, "",
                            "P_L per step: a committed robot forgets its source"));
   p.push_back(number_param("p_recruit", 0.02, 0.0, 1.0, "",
-                           "P_R per committed neighbour heard per step in the nest: an uncommitted robot adopts its source"));
+                           "P_R per committed neighbour heard per step in the nest: an uncommitted "
+                           "robot adopts its source"));
   p.push_back(number_param("p_inhibit", 0.02, 0.0, 1.0, "",
-                           "P_I per neighbour of another source heard per step in the nest: a committed robot forgets its own"));
+                           "P_I per neighbour of another source heard per step in the nest: a "
+                           "committed robot forgets its own"));
   p.push_back(choice_param("force", "none", {"none", "uncommitted", "committed_perfect"},
                            "baselines: never remember a source, or know nest and perfect_source always"));
   p.push_back(integer_param("perfect_source", 0, 0, 63, "",
@@ -106,7 +108,8 @@ void NssForagingController::init(const ControllerContext& context) {
   grab_reach_m_ = params.at("grab_reach_m").get<double>();
   pickup_retries_ = params.at("pickup_retries").get<int>();
   pickup_patience_steps_ = params.at("pickup_patience_steps").get<int>();
-  if (!(nest_params_.same_source_radius_m >= 0.0) || !(grab_reach_m_ >= 0.0) || pickup_retries_ < 1) {
+  if (!(nest_params_.same_source_radius_m >= 0.0) || !(grab_reach_m_ >= 0.0) ||
+      pickup_retries_ < 1) {
     throw std::invalid_argument(prefix +
                                 "same_source_radius_m, grab_reach_m >= 0 and pickup_retries >= 1");
   }

@@ -85,9 +85,11 @@ std::vector<ParamSpec> NssNamingController::parameters() const {
   p.push_back(number_param("r0_m", 0.3, 0.001, 100.0, "m",
                            "category game: radius of a new category"));
   p.push_back(number_param("p_recruit", 0.7, 0.0, 1.0, "",
-                           "P_rho per committed neighbour heard per step in the nest: an uncommitted robot adopts its source"));
+                           "P_rho per committed neighbour heard per step in the nest: an "
+                           "uncommitted robot adopts its source"));
   p.push_back(number_param("p_inhibit", 0.7, 0.0, 1.0, "",
-                           "P_sigma per neighbour of another source heard per step in the nest: a committed robot forgets its own"));
+                           "P_sigma per neighbour of another source heard per step in the nest: a "
+                           "committed robot forgets its own"));
   p.push_back(number_param("p_go_home", 0.001, 0.0, 1.0, "",
                            "per step: an uncommitted explorer knowing the nest heads home"));
   p.push_back(number_param("blind_s", 200.0, 0.0, 1e9, "s",
@@ -363,8 +365,8 @@ ActuatorCommand NssNamingController::step(const SensorFrame& frame) {
   const bool was_committed = committed();
   if (!blind && !oracle && force_ != Force::kExploring) {
     const NestDecision d =
-        nest_.sort(frame, true, was_committed, agent_.memory().belief(Area::kSource),
-                   agent_.pose(), nest_params_, agent_.rng(), sorted_.messages);
+        nest_.sort(frame, true, was_committed, agent_.memory().belief(Area::kSource), agent_.pose(),
+                   nest_params_, agent_.rng(), sorted_.messages);
     if (d.recruited) agent_.memory().set(Area::kSource, d.adopted);  // as an answer would be
     inhibited = d.inhibited;
   }

@@ -104,9 +104,10 @@ TEST_CASE("nss_foraging is registered and declares P_G, P_L, P_R, P_I and force 
   CHECK(c->default_measures() == std::vector<std::string>{"nss_foraging"});
 }
 
-TEST_CASE("recruitment: in the nest, one draw at P_R per committed neighbour heard; the first "
-          "success adopts that neighbour's source",
-          "[nss]") {
+TEST_CASE(
+    "recruitment: in the nest, one draw at P_R per committed neighbour heard; the first "
+    "success adopts that neighbour's source",
+    "[nss]") {
   const double p = 0.3;
   const std::uint64_t trials = 3000;
   std::uint64_t committed_in_nest = 0, draws = 0, first = 0, second = 0;
@@ -145,9 +146,10 @@ TEST_CASE("recruitment: in the nest, one draw at P_R per committed neighbour hea
   }
 }
 
-TEST_CASE("a neighbour's source answer stands for answer_memory_steps steps, on the steps it is "
-          "heard",
-          "[nss]") {
+TEST_CASE(
+    "a neighbour's source answer stands for answer_memory_steps steps, on the steps it is "
+    "heard",
+    "[nss]") {
   // P_R 0 counts the draws without recruiting. The answer arrives at tick 0; the neighbour then
   // only calls (a 1-byte message), and is not heard at tick 3.
   auto c = make(3, {{"p_recruit", 0.0}, {"answer_memory_steps", 5}});

@@ -233,9 +233,10 @@ TEST_CASE("nss_naming: robots start knowing the nest from their start pose, unle
   CHECK_FALSE(blind.agent().memory().knows(Area::kNest));
 }
 
-TEST_CASE("nss_naming: in the nest a committed neighbour's source recruits at P_rho, another "
-          "source's inhibits at P_sigma (nest_interactions.h)",
-          "[nss_naming]") {
+TEST_CASE(
+    "nss_naming: in the nest a committed neighbour's source recruits at P_rho, another "
+    "source's inhibits at P_sigma (nest_interactions.h)",
+    "[nss_naming]") {
   // A source answer from `sender` to robot 0 placing the source at (x, 0): sender 0.1 m ahead.
   auto answer = [](RobotId sender, double x) {
     SocialMessage m;

@@ -352,9 +352,10 @@ TEST_CASE("a launch that starts agents three at a time, as others join, is the i
 TEST_CASE("a killed agent is reported lost, the run finishes, and a restarted agent rejoins",
           "[distributed][faults]") {
   Processes p(33);
-  // Long enough (6000 ticks, several seconds even on a fast machine) for the restarted agent
-  // to join before the run ends.
-  const std::string sc = p.write("kill.yaml", small_scenario(6, 600.0));
+  // Long enough (18000 ticks, about 20 s alone here) for the restarted agent to join before the
+  // run ends: with 6000 ticks, a suite running beside it once let the world finish 8 s after
+  // the loss, before the new agent had read the run config.
+  const std::string sc = p.write("kill.yaml", small_scenario(6, 1800.0));
   p.start_world(sc, {"--lease", "1.5"});
   p.start_bridge();
   std::vector<pid_t> agents;
@@ -375,9 +376,9 @@ TEST_CASE("a killed agent is reported lost, the run finishes, and a restarted ag
   REQUIRE(rejoined);
   REQUIRE(p.wait_world() == 0);
   const auto s = p.summary();
-  REQUIRE(s["ticks"] == 6000);
+  REQUIRE(s["ticks"] == 18000);
   REQUIRE(s["robots_lost"] == nlohmann::json::array({3}));
-  // No tick is missing from the time series: one row per second, 0..600.
+  // No tick is missing from the time series: one row per second, 0..1800.
   std::ifstream ts(p.dir() / "run" / "timeseries.csv");
   std::string line;
   std::getline(ts, line);
@@ -386,7 +387,7 @@ TEST_CASE("a killed agent is reported lost, the run finishes, and a restarted ag
     REQUIRE(std::stod(line.substr(0, line.find(','))) == Approx(rows));
     ++rows;
   }
-  REQUIRE(rows == 601);
+  REQUIRE(rows == 1801);
 }
 
 TEST_CASE("a stopped agent makes the world step at the deadline and count the missed commands",

@@ -175,9 +175,9 @@ TEST_CASE("50 e-pucks playing the classic naming game converge to one word", "[s
   // 12000 s limit (docs/study3.md); seed 3 does, at 4054.5 s since commit cb5d89e (recruitment
   // and cross-inhibition per neighbour heard). A change of the dynamics may need another seed
   // that converges: what is tested is that the measure ends the run there and reports it.
-  Scenario sc = load_scenario(scenario_path("naming.yaml"),
-                              {"seed=3", "controller.params.game=classic",
-                               "controller.params.p_speak=0.002"});
+  Scenario sc = load_scenario(
+      scenario_path("naming.yaml"),
+      {"seed=3", "controller.params.game=classic", "controller.params.p_speak=0.002"});
   const nlohmann::json s = run_in_process(sc, RunOptions{});
   REQUIRE(s["converged"] == true);
   CHECK(s["convergence_time_s"].get<double>() < 12000.0);

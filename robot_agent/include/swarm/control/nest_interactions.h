@@ -48,10 +48,10 @@ struct NestDecision {
 
 /// The parameters of the nest interactions.
 struct NestInteractionParams {
-  double p_recruit = 0.02;             ///< P_R per committed neighbour heard per step
-  double p_inhibit = 0.02;             ///< P_I per neighbour of another source heard per step
-  double same_source_radius_m = 2.0;   ///< a source this close to one's own is the same, m
-  int memory_steps = 20;               ///< steps a neighbour's source answer stands
+  double p_recruit = 0.02;            ///< P_R per committed neighbour heard per step
+  double p_inhibit = 0.02;            ///< P_I per neighbour of another source heard per step
+  double same_source_radius_m = 2.0;  ///< a source this close to one's own is the same, m
+  int memory_steps = 20;              ///< steps a neighbour's source answer stands
 };
 
 /// One robot's view of its neighbours' sources and the draws of the file comment.

@@ -49,9 +49,9 @@
 //      frame), ask the gripper to grab within radius + grab_reach_m; a grab that fails is
 //      retried, and after pickup_retries failures another item (a random one of those in
 //      sight not within 0.15 m of the failed one) is chosen; pickup_patience_steps steps
-//      without a grab count as one failure (an item other items or robots keep out of reach). Holding: store the source as the mean of the items
-//      in sight at the grab and go to the nest. No item in sight: to_source (committed) or
-//      explore.
+//      without a grab count as one failure (an item other items or robots keep out of reach).
+//      Holding: store the source as the mean of the items in sight at the grab and go to the nest.
+//      No item in sight: to_source (committed) or explore.
 //    - to_nest: head to the nest estimate; on the nest: in_nest; reaching the estimate
 //      without the nest: forget it and explore.
 //    - in_nest: drop the item at once if holding one, then random walk until out of the nest;

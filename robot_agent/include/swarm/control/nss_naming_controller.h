@@ -62,8 +62,8 @@
 #include <vector>
 
 #include "swarm/control/controller.h"
-#include "swarm/control/nest_interactions.h"
 #include "swarm/control/naming_game.h"
+#include "swarm/control/nest_interactions.h"
 #include "swarm/control/social_odometry_agent.h"
 
 namespace swarm {
