@@ -206,3 +206,20 @@ def slug(text):
     while "__" in out:
         out = out.replace("__", "_")
     return out.strip("_") or "all"
+
+
+def save_figure(fig, exp_dir, name, written, dpi=110):
+    """Writes `fig` as EXP_DIR/plots/NAME, closes it and appends the path to `written`."""
+    out = os.path.join(exp_dir, "plots")
+    os.makedirs(out, exist_ok=True)
+    path = os.path.join(out, name)
+    fig.savefig(path, dpi=dpi)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    written.append(path)
+
+
+def fmt(v):
+    """A number as the shortest text that reads back to it (%g): labels and file names."""
+    return f"{float(v):g}"

@@ -79,21 +79,6 @@ class Runs(common.Results):
         return float(self.scenario(row)["sources"][i]["rate_per_s"])
 
 
-def _save(fig, exp_dir, name, written):
-    out = os.path.join(exp_dir, "plots")
-    os.makedirs(out, exist_ok=True)
-    path = os.path.join(out, name)
-    fig.savefig(path, dpi=110)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    written.append(path)
-
-
-def _fmt(v):
-    return f"{float(v):g}"
-
-
 # ---- exploration baseline --------------------------------------------------------------------
 
 def plot_exploration(runs, written, skipped):
@@ -118,9 +103,9 @@ def plot_exploration(runs, written, skipped):
                     yerr=np.nanstd(v[:, 1]), fmt=markers[pgs.index(pg) % len(markers)],
                     color=colour, ms=7, capsize=2, lw=0.8)
     for i, d in enumerate(ds):
-        ax.plot([], [], "o", color=common.SOURCE_COLOURS[i % 6], label=f"d = {_fmt(d)} m")
+        ax.plot([], [], "o", color=common.SOURCE_COLOURS[i % 6], label=f"d = {common.fmt(d)} m")
     for j, pg in enumerate(pgs):
-        ax.plot([], [], markers[j % len(markers)], color="k", mfc="none", label=f"P_G = {_fmt(pg)}")
+        ax.plot([], [], markers[j % len(markers)], color="k", mfc="none", label=f"P_G = {common.fmt(pg)}")
     ax.set_xlabel("mean share of robots in the nest")
     ax.set_ylabel("discovery rate (discoveries / s)")
     n = min(len(v) for v in points.values())
@@ -128,7 +113,7 @@ def plot_exploration(runs, written, skipped):
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, runs.dir, "exploration_discovery_vs_nest.png", written)
+    common.save_figure(fig, runs.dir, "exploration_discovery_vs_nest.png", written)
 
 
 # ---- exploitation baseline and R(d, N) -------------------------------------------------------
@@ -151,7 +136,7 @@ def write_r_table(table, path):
         for d in sorted(table):
             for n in sorted(table[d]):
                 v = np.array(table[d][n], dtype=float)
-                w.writerow([_fmt(d), n, f"{np.nanmean(v):.6f}", f"{np.nanstd(v):.6f}", len(v)])
+                w.writerow([common.fmt(d), n, f"{np.nanmean(v):.6f}", f"{np.nanstd(v):.6f}", len(v)])
 
 
 def read_r_table(path):
@@ -181,14 +166,14 @@ def plot_exploitation(runs, written, skipped):
         m = [np.nanmean(table[d][n]) for n in ns]
         s = [np.nanstd(table[d][n]) for n in ns]
         ax.errorbar(ns, m, yerr=s, marker="o", ms=4, capsize=2, color=common.SOURCE_COLOURS[i % 6],
-                    label=f"d = {_fmt(d)} m ({min(len(table[d][n]) for n in ns)}+ runs per N)")
+                    label=f"d = {common.fmt(d)} m ({min(len(table[d][n]) for n in ns)}+ runs per N)")
     ax.set_xlabel("robots N (perfect information, never abandon)")
     ax.set_ylabel("retrieval rate R(d, N) (items / s, last 500 s)")
     ax.set_title("Exploitation baseline: non-depletable source")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, runs.dir, "exploitation_rate_vs_n.png", written)
+    common.save_figure(fig, runs.dir, "exploitation_rate_vs_n.png", written)
 
 
 # ---- single source ---------------------------------------------------------------------------
@@ -231,7 +216,7 @@ def plot_single_source(runs, written, skipped):
             v = np.array([s[col + 1][:length] for s in series])
             m, sd = v.mean(axis=0), v.std(axis=0)
             ax = axes[row][col]
-            ax.plot(time, m, color=colour, lw=1.2, label=f"P_R = {_fmt(pr)} ({len(series)} runs)")
+            ax.plot(time, m, color=colour, lw=1.2, label=f"P_R = {common.fmt(pr)} ({len(series)} runs)")
             ax.fill_between(time, m - sd, m + sd, color=colour, alpha=0.15, lw=0)
     if not any_data:
         plt.close(fig)
@@ -242,7 +227,7 @@ def plot_single_source(runs, written, skipped):
         for j in range(3):
             ax = axes[i][j]
             ax.grid(alpha=0.3)
-            ax.set_title(f"r = {_fmt(rate)} /s: {titles[j]}", fontsize=9)
+            ax.set_title(f"r = {common.fmt(rate)} /s: {titles[j]}", fontsize=9)
         axes[i][0].set_ylim(0, 1)
         axes[i][2].set_ylim(0, 31)
         axes[i][0].legend(fontsize=7)
@@ -250,14 +235,14 @@ def plot_single_source(runs, written, skipped):
         axes[-1][j].set_xlabel("time (s)")
     fig.suptitle("Single source at 8 m: mean ± std over runs", fontsize=10)
     fig.tight_layout()
-    _save(fig, runs.dir, "single_source_timeseries.png", written)
+    common.save_figure(fig, runs.dir, "single_source_timeseries.png", written)
 
 
 # ---- two sources: histograms -----------------------------------------------------------------
 
 def _condition(runs, row):
     d = runs.distances(row)
-    return row.get("condition") or f"dA={_fmt(d[0])}_dB={_fmt(d[1])}"
+    return row.get("condition") or f"dA={common.fmt(d[0])}_dB={common.fmt(d[1])}"
 
 
 def _allocation(runs, row):
@@ -294,19 +279,19 @@ def plot_two_source_histograms(runs, written, skipped):
                         ax = axes[i][block * len(rbs) + j]
                         if len(data):
                             ax.hist(data, bins=bins, histtype="step", color=colour, lw=1.3,
-                                    label=f"P_I={_fmt(pi)} ({len(data)})")
+                                    label=f"P_I={common.fmt(pi)} ({len(data)})")
                 for block, what in ((0, "(N_A+N_B)/N"), (1, "N_A/(N_A+N_B)")):
                     ax = axes[i][block * len(rbs) + j]
-                    ax.set_title(f"{what}  r_A={_fmt(ra)} r_B={_fmt(rb)}", fontsize=7)
+                    ax.set_title(f"{what}  r_A={common.fmt(ra)} r_B={common.fmt(rb)}", fontsize=7)
                     ax.tick_params(labelsize=7)
                     if i == 0 and j == 0:
                         ax.legend(fontsize=6)
         d = runs.distances(rows[0])
-        fig.suptitle(f"Two sources, {cond} (d_A = {_fmt(d[0])} m, d_B = {_fmt(d[1])} m): final "
+        fig.suptitle(f"Two sources, {cond} (d_A = {common.fmt(d[0])} m, d_B = {common.fmt(d[1])} m): final "
                      "allocations; left block committed share, right block share of the committed on A",
                      fontsize=9)
         fig.tight_layout()
-        _save(fig, runs.dir, f"two_sources_hist_{common.slug(cond)}.png", written)
+        common.save_figure(fig, runs.dir, f"two_sources_hist_{common.slug(cond)}.png", written)
 
 
 # ---- two sources: the efficiency model and ternary maps --------------------------------------
@@ -417,7 +402,7 @@ def plot_ternary(runs, written, skipped, exploitation_dir=None):
                     colours[:, 1] = efficiency(obs[:, 1], rb)
                     ax.scatter(x, y, c=np.clip(colours, 0, 1), s=22, edgecolors="white", linewidths=0.6,
                                zorder=3)
-                ax.set_title(f"r_A={_fmt(ra)}, r_B={_fmt(rb)} ({len(sel)} runs)", fontsize=8)
+                ax.set_title(f"r_A={common.fmt(ra)}, r_B={common.fmt(rb)} ({len(sel)} runs)", fontsize=8)
                 ax.text(-0.02, -0.02, "A", ha="right", va="top", fontsize=8)
                 ax.text(1.02, -0.02, "B", ha="left", va="top", fontsize=8)
                 ax.text(0.5, math.sqrt(3) / 2 + 0.02, "U", ha="center", va="bottom", fontsize=8)
@@ -426,17 +411,17 @@ def plot_ternary(runs, written, skipped, exploitation_dir=None):
                 ax.set_axis_off()
                 for na in range(N_MODEL + 1):
                     for nb in range(N_MODEL + 1 - na):
-                        model_rows.append([cond, _fmt(dA), _fmt(dB), _fmt(ra), _fmt(rb),
+                        model_rows.append([cond, common.fmt(dA), common.fmt(dB), common.fmt(ra), common.fmt(rb),
                                            N_MODEL - na - nb, na, nb,
                                            f"{float(efficiency(model_R(table, dA, na), ra)):.4f}",
                                            f"{float(efficiency(model_R(table, dB, nb), rb)):.4f}"])
         fig.suptitle(f"Efficiency of <N_U, N_A, N_B> (N = {N_MODEL}; red: R^_A, green: R^_B), "
-                     f"{cond}: d_A = {_fmt(dA)} m, d_B = {_fmt(dB)} m, P_I = {_fmt(pi)}; dots: runs' "
+                     f"{cond}: d_A = {common.fmt(dA)} m, d_B = {common.fmt(dB)} m, P_I = {common.fmt(pi)}; dots: runs' "
                      "final allocations coloured by observed efficiency", fontsize=8)
         fig.tight_layout()
         name = "two_sources_ternary.png" if len(groups) == 1 else \
             f"two_sources_ternary_{common.slug(cond)}.png"
-        _save(fig, runs.dir, name, written)
+        common.save_figure(fig, runs.dir, name, written)
     path = os.path.join(runs.dir, "plots", "efficiency_model.csv")
     with open(path, "w", newline="") as f:
         w = csv.writer(f)

@@ -58,21 +58,6 @@ class Runs(common.Results):
         return common.read_table(os.path.join(self.run_dir(row), "timeseries.csv"))
 
 
-def _save(fig, exp_dir, name, written):
-    out = os.path.join(exp_dir, "plots")
-    os.makedirs(out, exist_ok=True)
-    path = os.path.join(out, name)
-    fig.savefig(path, dpi=110)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    written.append(path)
-
-
-def _fmt(v):
-    return f"{float(v):g}"
-
-
 def _kind(runs, row):
     force = runs.param(row, "force", "none")
     if force in ("committed", "exploring"):
@@ -139,7 +124,7 @@ def plot_foraging(runs, rows, written, skipped):
                 inset.tick_params(labelsize=6)
             ax.set_xlim(0, 1)
             ax.set_ylim(0, 1)
-            ax.set_title(f"P_σ = {_fmt(pi)}, t = {t} s ({len(a)} runs)", fontsize=8)
+            ax.set_title(f"P_σ = {common.fmt(pi)}, t = {t} s ({len(a)} runs)", fontsize=8)
             ax.tick_params(labelsize=7)
             if ti == 0:
                 ax.set_ylabel("share committed to B")
@@ -152,7 +137,7 @@ def plot_foraging(runs, rows, written, skipped):
     fig.suptitle("Foraging alone: runs over the allocation (inset: share on the majority source)",
                  fontsize=10)
     fig.tight_layout()
-    _save(fig, runs.dir, "foraging_allocation.png", written)
+    common.save_figure(fig, runs.dir, "foraging_allocation.png", written)
 
 
 # ---- naming games ----------------------------------------------------------------------------
@@ -192,14 +177,14 @@ def plot_naming(runs, rows, written, skipped):
                    label=o if gi == 0 else None)
         ax.text(gi, 1.02, f"{n}/{len(groups[k])} runs", ha="center", fontsize=7)
     ax.set_xticks(range(len(keys)))
-    ax.set_xticklabels([f"{g}\nP_σ = {_fmt(p)}" for g, p in keys], fontsize=8)
+    ax.set_xticklabels([f"{g}\nP_σ = {common.fmt(p)}" for g, p in keys], fontsize=8)
     ax.set_ylim(0, 1.1)
     ax.set_ylabel("share of converged runs")
     ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.22))
     ax.set_title("Outcome of the naming games (w_e, w_f: O selected source, X the other)",
                  fontsize=9)
     fig.tight_layout()
-    _save(fig, runs.dir, "naming_outcomes.png", written)
+    common.save_figure(fig, runs.dir, "naming_outcomes.png", written)
 
     # Outcomes by P_X / (P_O + P_X).
     bins = np.linspace(0, 0.5, 6)
@@ -228,11 +213,11 @@ def plot_naming(runs, rows, written, skipped):
             ax.text(c, 1.02, str(n), ha="center", fontsize=7)
         ax.set_ylim(0, 1.1)
         ax.set_xlabel("P_X / (P_O + P_X) at convergence")
-        ax.set_title(f"{k[0]}, P_σ = {_fmt(k[1])}", fontsize=9)
+        ax.set_title(f"{k[0]}, P_σ = {common.fmt(k[1])}", fontsize=9)
     axes[0][0].set_ylabel("share of runs in the bin")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    _save(fig, runs.dir, "naming_outcomes_by_px.png", written)
+    common.save_figure(fig, runs.dir, "naming_outcomes_by_px.png", written)
 
     # First-word origin and contact rates over time.
     origin = ["first_word_created_committed", "first_word_created_uncommitted",
@@ -259,7 +244,7 @@ def plot_naming(runs, rows, written, skipped):
             mm = np.convolve(m, np.ones(w) / w, mode="same") if len(m) > w else m
             ax2[0][gi].plot(t, mm, lw=1, label=col.replace("_per_s", ""))
         for ax, lab in ((ax1[0][gi], "share of the swarm"), (ax2[0][gi], "per s (50 s mean)")):
-            ax.set_title(f"{k[0]}, P_σ = {_fmt(k[1])} ({len(series)} runs)", fontsize=8)
+            ax.set_title(f"{k[0]}, P_σ = {common.fmt(k[1])} ({len(series)} runs)", fontsize=8)
             ax.set_xlabel("time (s)")
             ax.set_ylabel(lab, fontsize=8)
             ax.grid(alpha=0.3)
@@ -270,8 +255,8 @@ def plot_naming(runs, rows, written, skipped):
     fig2.suptitle("Contacts within / between populations and movements between them", fontsize=9)
     fig1.tight_layout()
     fig2.tight_layout()
-    _save(fig1, runs.dir, "naming_first_word.png", written)
-    _save(fig2, runs.dir, "naming_contacts.png", written)
+    common.save_figure(fig1, runs.dir, "naming_first_word.png", written)
+    common.save_figure(fig2, runs.dir, "naming_contacts.png", written)
 
     # Convergence time against P_s.
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
@@ -289,7 +274,7 @@ def plot_naming(runs, rows, written, skipped):
             conv.append(f"{len(t)}/{len(rs)}")
         colour = common.SOURCE_COLOURS[gi % len(common.SOURCE_COLOURS)]
         _errorbar(ax, xs, ms, sds, marker="o", capsize=3, color=colour,
-                  label=f"{k[0]}, P_σ = {_fmt(k[1])}")
+                  label=f"{k[0]}, P_σ = {common.fmt(k[1])}")
         for x, m, c in zip(xs, ms, conv):
             if not math.isnan(m):
                 ax.annotate(c, (x, m), fontsize=6, xytext=(3, 3), textcoords="offset points")
@@ -301,7 +286,7 @@ def plot_naming(runs, rows, written, skipped):
         ax.legend(fontsize=7)
     ax.set_title("Convergence time (mean ± std over converged runs; converged/runs)", fontsize=9)
     fig.tight_layout()
-    _save(fig, runs.dir, "naming_convergence.png", written)
+    common.save_figure(fig, runs.dir, "naming_convergence.png", written)
 
 
 # ---- category game ---------------------------------------------------------------------------
@@ -325,10 +310,10 @@ def plot_category(runs, rows, written, skipped):
         j = r0s.index(r0)
         for i, col in enumerate(["words", "categories_mean"]):
             m, _ = _mean_series(series, col)
-            axes[i][j].plot(np.arange(len(m)), m, color=c, lw=1, label=f"P_s = {_fmt(ps)}")
+            axes[i][j].plot(np.arange(len(m)), m, color=c, lw=1, label=f"P_s = {common.fmt(ps)}")
     for j, r0 in enumerate(r0s):
-        axes[0][j].set_title(f"r0 = {_fmt(r0)} m: distinct words", fontsize=9)
-        axes[1][j].set_title(f"r0 = {_fmt(r0)} m: categories per robot", fontsize=9)
+        axes[0][j].set_title(f"r0 = {common.fmt(r0)} m: distinct words", fontsize=9)
+        axes[1][j].set_title(f"r0 = {common.fmt(r0)} m: categories per robot", fontsize=9)
         for i in range(2):
             axes[i][j].grid(alpha=0.3)
             axes[i][j].set_xlabel("time (s)")
@@ -336,7 +321,7 @@ def plot_category(runs, rows, written, skipped):
     fig.suptitle("Category game over time (mean over runs; a run that converged keeps its last "
                  "value)", fontsize=9)
     fig.tight_layout()
-    _save(fig, runs.dir, "category_over_time.png", written)
+    common.save_figure(fig, runs.dir, "category_over_time.png", written)
 
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
     for j, r0 in enumerate(r0s):
@@ -356,7 +341,7 @@ def plot_category(runs, rows, written, skipped):
             rad.append((np.mean(rr) if rr else np.nan, np.std(rr) if rr else np.nan))
         for ax, data in zip(axes, (conv, err, rad)):
             _errorbar(ax, xs, [d[0] for d in data], [d[1] for d in data], marker="o",
-                      capsize=3, color=c, label=f"r0 = {_fmt(r0)} m")
+                      capsize=3, color=c, label=f"r0 = {common.fmt(r0)} m")
     for ax, lab in zip(axes, ("convergence time (s)", "final centre error (m)",
                               "final radius (m)")):
         ax.set_xscale("log")
@@ -368,7 +353,7 @@ def plot_category(runs, rows, written, skipped):
     fig.suptitle("Category game against P_s (mean ± std; centre error and radius per source)",
                  fontsize=9)
     fig.tight_layout()
-    _save(fig, runs.dir, "category_vs_ps.png", written)
+    common.save_figure(fig, runs.dir, "category_vs_ps.png", written)
 
 
 # ---- topology --------------------------------------------------------------------------------
@@ -397,7 +382,7 @@ def plot_topology(runs, rows, written, skipped, exploring):
         ax.set_ylabel("share of robot-ticks")
         ax.set_title(f"All robots exploring ({len(hs)} runs)", fontsize=9)
         fig.tight_layout()
-        _save(fig, runs.dir, "topology_exploring.png", written)
+        common.save_figure(fig, runs.dir, "topology_exploring.png", written)
         return
     by_p = {}
     for r in rows:
@@ -438,7 +423,7 @@ def plot_topology(runs, rows, written, skipped, exploring):
         ax2.set_title(f"Cross-sections, {title}", fontsize=9)
     fig.suptitle(f"Locked populations ({len(rows)} runs)", fontsize=10)
     fig.tight_layout()
-    _save(fig, runs.dir, "topology_heatmaps.png", written)
+    common.save_figure(fig, runs.dir, "topology_heatmaps.png", written)
 
 
 def plot_all(exp_dir):
