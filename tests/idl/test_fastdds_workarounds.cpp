@@ -117,6 +117,20 @@ timespec in_seconds(double s) {
   return t;
 }
 
+/// The dynamic linker's binding lines of `exe` (in SWARM_BIN_DIR) that match the grep `filter`,
+/// with every symbol bound at start-up (LD_BIND_NOW) and `--help` as the run.
+std::string bindings(const std::string& exe, const std::string& filter) {
+  const std::string cmd = "LD_BIND_NOW=1 LD_DEBUG=bindings " + std::string(SWARM_BIN_DIR) + "/" +
+                          exe + " --help 2>&1 >/dev/null | " + filter;
+  FILE* out = ::popen(cmd.c_str(), "r");
+  REQUIRE(out != nullptr);
+  std::string text;
+  char buf[512];
+  while (std::fgets(buf, sizeof buf, out)) text += buf;
+  ::pclose(out);
+  return text;
+}
+
 }  // namespace
 
 TEST_CASE("a lock of a shared-memory mutex whose holder was killed is taken over, not waited on") {
@@ -221,14 +235,7 @@ TEST_CASE("stale kept segment names are removed, held ones are left") {
 
 TEST_CASE("Fast DDS's shared-memory lock binds to the dead-holder take-over in every executable") {
   for (const std::string exe : {"robot_agent", "world_server", "comm_bridge"}) {
-    const std::string cmd = "LD_BIND_NOW=1 LD_DEBUG=bindings " + std::string(SWARM_BIN_DIR) + "/" +
-                            exe + " --help 2>&1 >/dev/null | grep libfastrtps | grep \"pthread_mutex_timedlock'\"";
-    FILE* out = ::popen(cmd.c_str(), "r");
-    REQUIRE(out != nullptr);
-    std::string text;
-    char buf[512];
-    while (std::fgets(buf, sizeof buf, out)) text += buf;
-    ::pclose(out);
+    const std::string text = bindings(exe, "grep libfastrtps | grep \"pthread_mutex_timedlock'\"");
     INFO(exe << ": " << text);
     CHECK(text.find("to " + std::string(SWARM_BIN_DIR) + "/" + exe) != std::string::npos);
   }
@@ -237,14 +244,7 @@ TEST_CASE("Fast DDS's shared-memory lock binds to the dead-holder take-over in e
 TEST_CASE("Fast DDS's WriterProxy thread-id check binds to the cached thread id in every executable") {
   // Asks the dynamic linker which definition libfastrtps's own call binds to.
   for (const std::string exe : {"robot_agent", "world_server", "comm_bridge"}) {
-    const std::string cmd = "LD_BIND_NOW=1 LD_DEBUG=bindings " + std::string(SWARM_BIN_DIR) + "/" +
-                            exe + " --help 2>&1 >/dev/null | grep WriterProxy13get_thread_id";
-    FILE* out = ::popen(cmd.c_str(), "r");
-    REQUIRE(out != nullptr);
-    std::string text;
-    char buf[512];
-    while (std::fgets(buf, sizeof buf, out)) text += buf;
-    ::pclose(out);
+    const std::string text = bindings(exe, "grep WriterProxy13get_thread_id");
     INFO(exe << ": " << text);
     CHECK(text.find("libfastrtps") != std::string::npos);
     CHECK(text.find("to " + std::string(SWARM_BIN_DIR) + "/" + exe) != std::string::npos);
