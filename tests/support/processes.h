@@ -225,4 +225,22 @@ inline int processes_on_domain(const std::string& domain) {
   return count;
 }
 
+/// Checks that the launched run is the in-process one: trajectory, every metric but timing, the
+/// time series.
+inline void check_same_run(const fs::path& in_process, const fs::path& launched) {
+  const auto a = read_json(in_process / "summary.json");
+  const auto b = read_json(launched / "summary.json");
+  REQUIRE(b["trajectory_hash"] == a["trajectory_hash"]);
+  CHECK(b["missed_commands"] == 0);
+  for (auto& [key, value] : a.items()) {
+    if (key == "wall_time_s" || key == "robot_steps_per_s" || key == "real_time_factor" ||
+        key == "time_to_first_tick_s") {
+      continue;
+    }
+    INFO(key);
+    CHECK(b[key] == value);
+  }
+  CHECK(slurp(launched / "timeseries.csv") == slurp(in_process / "timeseries.csv"));
+}
+
 }  // namespace swarm_test

@@ -195,16 +195,7 @@ TEST_CASE("in-process and distributed runs of a 5-robot, 300-tick scenario give 
   REQUIRE(a["ticks"] == 300);
   REQUIRE(b["trajectory_hash"] == a["trajectory_hash"]);
   REQUIRE(b["missed_commands"] == 0);
-  // Every metric but timing is the same.
-  for (auto& [key, value] : a.items()) {
-    if (key == "wall_time_s" || key == "robot_steps_per_s" || key == "real_time_factor" ||
-        key == "time_to_first_tick_s") {
-      continue;
-    }
-    INFO(key);
-    CHECK(b[key] == value);
-  }
-  CHECK(slurp(launched / "timeseries.csv") == slurp(in_process / "timeseries.csv"));
+  check_same_run(in_process, launched);  // every metric but timing, and the time series
 }
 
 TEST_CASE("swarm launch --duration S simulates S seconds, and --record writes swarm run's recording",
