@@ -42,6 +42,18 @@ int remaining_ms(Clock::time_point deadline) {
   return static_cast<int>(std::max<long long>(0, left.count()));
 }
 
+// Waits until `fd` is readable (true) or the deadline passed or poll failed (false); a signal
+// that interrupts the wait does not end it.
+bool wait_readable(int fd, Clock::time_point deadline) {
+  for (;;) {
+    pollfd p{fd, POLLIN, 0};
+    const int ready = poll(&p, 1, remaining_ms(deadline));
+    if (ready > 0) return true;
+    if (ready < 0 && errno != EINTR) return false;
+    if (Clock::now() >= deadline) return false;
+  }
+}
+
 // Writes all of `bytes` to a non-blocking descriptor within 200 ms; false otherwise.
 bool write_all(int fd, const std::vector<std::uint8_t>& bytes) {
   const auto deadline = Clock::now() + std::chrono::milliseconds(200);
@@ -82,13 +94,7 @@ class StreamLink : public Link {
     for (;;) {
       if (auto m = decoder_.next()) return m;
       if (broken_) return std::nullopt;
-      pollfd p{fd_, POLLIN, 0};
-      const int ready = poll(&p, 1, remaining_ms(deadline));
-      if (ready < 0 && errno != EINTR) return std::nullopt;
-      if (ready <= 0) {
-        if (Clock::now() >= deadline) return std::nullopt;
-        continue;
-      }
+      if (!wait_readable(fd_, deadline)) return std::nullopt;
       std::uint8_t buffer[4096];
       const ssize_t n = ::read(fd_, buffer, sizeof buffer);
       if (n > 0) {
@@ -159,13 +165,7 @@ class UdpLink : public Link {
     const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
     std::vector<std::uint8_t> buffer(kMaxMessageBytes + 1);
     for (;;) {
-      pollfd p{fd_, POLLIN, 0};
-      const int ready = poll(&p, 1, remaining_ms(deadline));
-      if (ready < 0 && errno != EINTR) return std::nullopt;
-      if (ready <= 0) {
-        if (Clock::now() >= deadline) return std::nullopt;
-        continue;
-      }
+      if (!wait_readable(fd_, deadline)) return std::nullopt;
       sockaddr_storage from{};
       socklen_t from_len = sizeof from;
       const ssize_t n = ::recvfrom(fd_, buffer.data(), buffer.size(), 0,
