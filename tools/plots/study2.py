@@ -214,10 +214,11 @@ def plot_single_source(runs, written, skipped):
         colour = common.SOURCE_COLOURS[prs.index(pr) % 6]
         for col in range(3):
             v = np.array([s[col + 1][:length] for s in series])
-            m, sd = v.mean(axis=0), v.std(axis=0)
+            m = v.mean(axis=0)
+            lo, hi = np.percentile(v, [25, 75], axis=0)
             ax = axes[row][col]
             ax.plot(time, m, color=colour, lw=1.2, label=f"P_R = {common.fmt(pr)} ({len(series)} runs)")
-            ax.fill_between(time, m - sd, m + sd, color=colour, alpha=0.15, lw=0)
+            ax.fill_between(time, lo, hi, color=colour, alpha=0.15, lw=0)
     if not any_data:
         plt.close(fig)
         skipped.append("single_source_timeseries (no timeseries.csv with committed_source_0)")
@@ -233,7 +234,7 @@ def plot_single_source(runs, written, skipped):
         axes[i][0].legend(fontsize=7)
     for j in range(3):
         axes[-1][j].set_xlabel("time (s)")
-    fig.suptitle("Single source at 8 m: mean ± std over runs", fontsize=10)
+    fig.suptitle("Single source at 8 m: mean over runs (line), 25-75 % of the runs (band)", fontsize=10)
     fig.tight_layout()
     common.save_figure(fig, runs.dir, "single_source_timeseries.png", written)
 
