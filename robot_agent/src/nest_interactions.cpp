@@ -10,6 +10,7 @@ void NestInteractions::reset() {
   known_.clear();
   heard_.clear();
   step_ = 0;
+  was_committed_ = false;
 }
 
 NestDecision NestInteractions::sort(const SensorFrame& frame, bool use_answers, bool is_committed,
@@ -17,6 +18,8 @@ NestDecision NestInteractions::sort(const SensorFrame& frame, bool use_answers, 
                                     const NestInteractionParams& params, Rng& rng,
                                     std::vector<ReceivedMessage>& out) {
   NestDecision d;
+  if (params.reset_on_change && step_ > 0 && is_committed != was_committed_) known_.clear();
+  was_committed_ = is_committed;
   ++step_;
   const auto self = static_cast<std::uint16_t>(frame.robot_id & 0xffffu);
   heard_.clear();

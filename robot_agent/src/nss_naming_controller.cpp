@@ -99,6 +99,12 @@ std::vector<ParamSpec> NssNamingController::parameters() const {
   p.push_back(integer_param("answer_memory_steps", 20, 0, 100000, "steps",
                             "a neighbour's source answer stands for its broadcast this long "
                             "(recruitment and cross-inhibition, nest_interactions.h)"));
+  p.push_back(flag_param("answers_reset_on_change", true,
+                         "a robot whose commitment changed counts only answers heard since "
+                         "(nest_interactions.h)"));
+  p.push_back(flag_param("cross_straight", true,
+                         "on_source keeps the heading the robot entered with (the e-puck's aim "
+                         "offset compensated); false: the offset turns it 30 degrees right"));
   p.push_back(choice_param("force", "none", {"none", "committed", "exploring"},
                            "topology experiment: locked populations (see force_split) or all exploring"));
   p.push_back(integer_param("force_split", 25, 0, 1000000, "",
@@ -171,6 +177,8 @@ void NssNamingController::init(const ControllerContext& context) {
   blind_s_ = params.at("blind_s").get<double>();
   nest_params_.same_source_radius_m = params.at("same_source_radius_m").get<double>();
   nest_params_.memory_steps = params.at("answer_memory_steps").get<int>();
+  nest_params_.reset_on_change = params.at("answers_reset_on_change").get<bool>();
+  cross_straight_ = params.at("cross_straight").get<bool>();
   if (!(r0_m_ > 0.0) || !(blind_s_ >= 0.0) || !(nest_params_.same_source_radius_m >= 0.0) ||
       force_split_ < 0) {
     throw std::invalid_argument(prefix +
@@ -401,7 +409,10 @@ ActuatorCommand NssNamingController::step(const SensorFrame& frame) {
       if (!agent_.reached(Area::kSource)) goal = agent_.goal_to(Area::kSource);
       break;
     case State::kOnSource:
-      goal = agent_.goal_along(cross_direction_rad_);
+      // Straight on: the wheel law adds aim_offset_rad (the e-puck's 30 degrees right) to any
+      // goal, so the goal is set that much the other way to keep the entry heading.
+      goal = agent_.goal_along(cross_direction_rad_ -
+                               (cross_straight_ ? agent_.wheel_law().aim_offset_rad : 0.0));
       break;
     case State::kToNest:
       goal = agent_.goal_to(Area::kNest);

@@ -290,3 +290,80 @@ TEST_CASE(
   c.step(f);
   CHECK_FALSE(c.committed());
 }
+
+TEST_CASE(
+    "nest interactions: with reset_on_change an answer heard before the robot's own commitment "
+    "changed no longer recruits; without it, it stands for memory_steps",
+    "[nss_naming][nss]") {
+  // Robot 0 in the nest; neighbour 6, 0.1 m ahead, answers it about a source at (x, 0), x < 0:
+  // the source lies behind the sender (alpha 0: phi = gamma + alpha - pi = -pi).
+  auto answer = [](RobotId sender, double x) {
+    SocialMessage m;
+    m.has_answer = true;
+    m.area = Area::kSource;
+    m.target = 0;
+    m.shared.distance_m = 0.1 - x;
+    m.shared.alpha_rad = 0.0;
+    m.confidence = 1.0;
+    ReceivedMessage r;
+    r.sender = sender;
+    r.range_m = 0.1;
+    r.bearing_rad = 0.0;
+    encode_social_message(m, r.payload);
+    return r;
+  };
+  auto call = [](RobotId sender) {  // a message without an answer: heard, carries no source
+    SocialMessage m;
+    m.needs = kNeedNest | kNeedSource;
+    ReceivedMessage r;
+    r.sender = sender;
+    r.range_m = 0.1;
+    encode_social_message(m, r.payload);
+    return r;
+  };
+  for (bool reset : {false, true}) {
+    NestInteractions nest;
+    NestInteractionParams params{1.0, 1.0, 2.0, 20, reset};
+    Rng rng(1);
+    std::vector<ReceivedMessage> out;
+    SensorFrame f = frame(0, 1, GroundColour::kBlack);
+    const Belief own_a{Vec2(2.5, 0.0), 1.0};
+    // Step 1: committed to A, 6's answer places B: inhibited (P_sigma = 1).
+    f.messages = {answer(6, -2.5)};
+    NestDecision d = nest.sort(f, true, true, own_a, Pose{}, params, rng, out);
+    CHECK(d.inhibited);
+    CHECK(d.inhibition_draws == 1);
+    // Step 2: now uncommitted; 6 is heard again but its message carries no answer (6 may have
+    // been inhibited too). Its step-1 answer still stands only without reset_on_change.
+    f.messages = {call(6)};
+    d = nest.sort(f, true, false, Belief{}, Pose{}, params, rng, out);
+    CHECK(d.recruited == !reset);
+    CHECK(d.recruitment_draws == (reset ? 0 : 1));
+    if (!reset) CHECK(d.adopted.position.x() == Approx(-2.5).margin(0.01));
+    // Step 3: a fresh answer from 6 (still uncommitted robot 0): recruited either way.
+    if (reset) {
+      f.messages = {answer(6, -2.5)};
+      d = nest.sort(f, true, false, Belief{}, Pose{}, params, rng, out);
+      CHECK(d.recruited);
+      CHECK(d.adopted.position.x() == Approx(-2.5).margin(0.01));
+    }
+  }
+}
+
+TEST_CASE("nss_naming: on a source the robot crosses straight on the heading it entered with",
+          "[nss_naming]") {
+  for (bool straight : {true, false}) {
+    NssNamingController c;
+    c.init(context(0, {{"game", "none"}, {"cross_straight", straight}}));
+    c.step(frame(0, 2500, GroundColour::kWhite));
+    const ActuatorCommand cmd = c.step(frame(0, 2501, GroundColour::kGrey));  // enters: commits
+    REQUIRE(c.state() == NssNamingController::State::kOnSource);
+    REQUIRE(c.committed());
+    if (straight) {
+      CHECK(cmd.left_mps == Approx(cmd.right_mps));  // the e-puck's 30 degree offset compensated
+      CHECK(cmd.left_mps > 0.0);
+    } else {
+      CHECK(cmd.left_mps > cmd.right_mps);  // the offset turns it right
+    }
+  }
+}

@@ -22,6 +22,12 @@
 //   - committed: one cross-inhibition draw per such neighbour whose source lies farther than
 //     same_source_radius_m from the robot's own estimate (another source; robots never know
 //     source identities); a success makes the robot forget its source.
+// With reset_on_change, a robot whose own commitment changed since its previous step (inhibited,
+// recruited, a source found or lost) forgets every standing answer first: only answers arriving
+// from then on count. A standing answer stands for a broadcast that goes on; a neighbour
+// inhibited at the same time as this robot broadcasts no source any more, and its old answer
+// would recruit this robot back at once (in study 3, 83 % of the inhibited robots were
+// recruited again in the very next step, by such answers as much as by fresh ones).
 // Draws per neighbour heard make both rates grow with the number of committed robots met, the
 // mass action of the honeybee model (recruitment ~ P_R N_U N_i, inhibition ~ P_I N_i N_j).
 // Aggregation is unchanged: a committed robot aggregates the answers about its own source; the
@@ -52,6 +58,7 @@ struct NestInteractionParams {
   double p_inhibit = 0.02;            ///< P_I per neighbour of another source heard per step
   double same_source_radius_m = 2.0;  ///< a source this close to one's own is the same, m
   int memory_steps = 20;              ///< steps a neighbour's source answer stands
+  bool reset_on_change = false;       ///< own commitment changed: earlier answers stand no more
 };
 
 /// One robot's view of its neighbours' sources and the draws of the file comment.
@@ -77,6 +84,7 @@ class NestInteractions {
   std::vector<Known> known_;  // sorted by sender
   std::uint64_t step_ = 0;
   std::vector<RobotId> heard_;
+  bool was_committed_ = false;  // is_committed of the previous sort()
 };
 
 }  // namespace swarm

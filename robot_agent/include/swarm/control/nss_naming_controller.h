@@ -12,8 +12,9 @@
 //              knows the nest, then to_source.
 //   to_source  head to the source estimate; on the source: on_source; reaching the estimate
 //              without the source: forget it (uncommitted), explore.
-//   on_source  cross the source straight on (the direction it entered with); once out: to_nest
-//              (explore when the nest is unknown).
+//   on_source  cross the source straight on (the heading it entered with: cross_straight
+//              compensates the e-puck's 30 degree aim offset, which would otherwise turn it
+//              right on entering); once out: to_nest (explore when the nest is unknown).
 //   to_nest    head to the nest estimate; on the nest: in_nest; reaching the estimate without
 //              the nest: forget it, explore.
 //   in_nest    random walk until out of the nest; then committed: to_source, else explore.
@@ -154,6 +155,7 @@ class NssNamingController : public Controller {
   NestInteractions nest_;
   NestInteractionParams nest_params_{0.7, 0.7};
   bool nest_known_at_start_ = true;
+  bool cross_straight_ = true;
   bool started_ = false;  // the first step has run
 
   State state_ = State::kExplore;
