@@ -39,9 +39,9 @@ std::string experiment_text(const std::string& body, const std::string& duration
 
 using Row = std::map<std::string, std::string>;
 
-// results.csv as rows (our cells never hold commas); `header` receives the column names.
-std::vector<Row> read_results(const fs::path& dir, std::vector<std::string>* header = nullptr) {
-  std::ifstream in(dir / "results.csv");
+// A CSV file as rows (our cells never hold commas); `header` receives the column names.
+std::vector<Row> read_csv(const fs::path& file, std::vector<std::string>* header = nullptr) {
+  std::ifstream in(file);
   REQUIRE(in);
   auto split = [](const std::string& line) {
     std::vector<std::string> cells;
@@ -64,6 +64,11 @@ std::vector<Row> read_results(const fs::path& dir, std::vector<std::string>* hea
     rows.push_back(r);
   }
   return rows;
+}
+
+// DIR/results.csv as rows.
+std::vector<Row> read_results(const fs::path& dir, std::vector<std::string>* header = nullptr) {
+  return read_csv(dir / "results.csv", header);
 }
 
 nlohmann::json read_summary(const fs::path& run) {
@@ -347,6 +352,49 @@ derive:
   const Result none = swarm("plot " + (dir.path / "nothing").string());
   CHECK(none.code == 1);
   CHECK_THAT(none.output, Catch::Contains("results.csv not found"));
+}
+
+TEST_CASE(
+    "swarm plot draws study 2's ternary maps and allocation table beside its exploitation "
+    "baseline",
+    "[experiment][plot][study2]") {
+  // The two-source figures read R(d, N) from a sibling experiment named study2_exploitation.
+  TempDir dir;
+  const std::string s2 = std::string(SWARM_SOURCE_DIR) + "/scenarios/study2/";
+  const auto base = dir.write("base.yaml", "name: study2_exploitation\nscenario: " + s2 +
+                                               "exploitation_baseline.yaml\nreplications: 1\n"
+                                               "set: {duration_s: 60}\n"
+                                               "grid: {robots.count: [1, 2]}\n");
+  const auto two = dir.write("two.yaml", "name: study2_two_sources\nscenario: " + s2 +
+                                             "two_sources.yaml\nreplications: 2\n"
+                                             "set:\n  duration_s: 60\n  robots.count: 8\n"
+                                             "  sources[1].distance_m: 8\n"
+                                             "grid:\n  sources[0].rate_per_s: [0.01, 0.1]\n");
+  REQUIRE(swarm("experiment " + base + " --out " + (dir.path / "exploitation").string()).code == 0);
+  const fs::path out = dir.path / "two_sources";
+  REQUIRE(swarm("experiment " + two + " --out " + out.string()).code == 0);
+  const Result r = swarm("plot " + out.string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  CHECK(fs::file_size(out / "plots" / "two_sources_ternary.png") > 1000);
+  CHECK(fs::exists(out / "plots" / "efficiency_model.csv"));
+  const auto rows = read_csv(out / "plots" / "two_sources_allocation.csv");
+  REQUIRE(rows.size() == 2);  // one per (condition, P_I, r_A, r_B)
+  for (const Row& row : rows) {
+    INFO(row.at("rate_A_per_s"));
+    CHECK(row.at("runs") == "2");
+    // The mean final allocation accounts for every robot of the run.
+    CHECK(std::stod(row.at("N_U_mean")) + std::stod(row.at("N_A_mean")) +
+              std::stod(row.at("N_B_mean")) ==
+          Approx(8.0).margin(0.15));
+    const int a = std::stoi(row.at("best_N_A"));
+    const int b = std::stoi(row.at("best_N_B"));
+    CHECK((a >= 0 && b >= 0 && a + b <= 40));
+    // The best allocation's efficiency bounds every run's model efficiency.
+    CHECK(std::stod(row.at("best_efficiency")) <= 1.0);
+    CHECK(std::stod(row.at("model_efficiency_mean")) <=
+          std::stod(row.at("best_efficiency")) + 1e-3);
+  }
 }
 
 TEST_CASE("swarm render draws a recorded run at the chosen times", "[experiment][plot]") {

@@ -19,6 +19,9 @@ kind (read from the first run's resolved scenario: controller.params.force, numb
     two_sources_ternary[_<cond>].png   for d_A = 6, d_B = 8 and P_I = 0.02 (else every condition
                                        with the P_I closest to 0.02): the efficiency heat map of
                                        every (r_A, r_B) with the runs' final allocations
+    two_sources_allocation.csv         per (condition, P_I, r_A, r_B): mean final allocation, the
+                                       model's best allocation and efficiency, the runs' mean
+                                       model efficiency and observed efficiency
 
 The efficiency model (spec 4): R(d, N) from the exploitation baseline's runs, linear in N
 between the sampled N, R(d, 0) = 0; R^(d, N, r) = 1 - |(R - r) / (R + r)|. An allocation
@@ -430,7 +433,44 @@ def plot_ternary(runs, written, skipped, exploitation_dir=None):
                     "N_U", "N_A", "N_B", "efficiency_A", "efficiency_B"])
         w.writerows(model_rows)
     written.append(path)
+    write_allocation_table(runs, table, written)
     return path
+
+
+def write_allocation_table(runs, table, written):
+    """plots/two_sources_allocation.csv: per (condition, P_I, r_A, r_B) the mean final allocation,
+    the allocation the model rates best (highest (R^_A + R^_B) / 2 over every <N_U, N_A, N_B>
+    of N = 40), and the mean model and observed efficiency of the runs beside the model's best."""
+    groups = {}
+    for r in runs.rows:
+        key = (_condition(runs, r), float(runs.param(r, "p_inhibit")), runs.rate(r, 0), runs.rate(r, 1))
+        groups.setdefault(key, []).append(r)
+    path = os.path.join(runs.dir, "plots", "two_sources_allocation.csv")
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["condition", "p_inhibit", "rate_A_per_s", "rate_B_per_s", "runs", "N_U_mean", "N_A_mean",
+                    "N_B_mean", "best_N_A", "best_N_B", "best_efficiency", "model_efficiency_mean",
+                    "observed_efficiency_mean"])
+        for (cond, pi, ra, rb), rows in sorted(groups.items()):
+            dA, dB = runs.distances(rows[0])[:2]
+            na = np.arange(N_MODEL + 1)
+            eA = efficiency(model_R(table, dA, na), ra)
+            eB = efficiency(model_R(table, dB, na), rb)
+            grid = (eA[:, None] + eB[None, :]) / 2
+            grid[na[:, None] + na[None, :] > N_MODEL] = -1
+            best = np.unravel_index(np.argmax(grid), grid.shape)
+            alloc = np.array([_allocation(runs, r) for r in rows], dtype=float)
+            scale = N_MODEL / alloc.sum(axis=1)
+            ia = np.clip(np.rint(alloc[:, 1] * scale), 0, N_MODEL).astype(int)
+            ib = np.clip(np.rint(alloc[:, 2] * scale), 0, N_MODEL).astype(int)
+            obs = np.array([runs.values(r, "retrieval_rate_per_s_source")[:2] for r in rows], dtype=float)
+            observed = (efficiency(obs[:, 0], ra) + efficiency(obs[:, 1], rb)) / 2
+            m = alloc.mean(axis=0)
+            w.writerow([cond, common.fmt(pi), common.fmt(ra), common.fmt(rb), len(rows), f"{m[0]:.1f}",
+                        f"{m[1]:.1f}", f"{m[2]:.1f}", best[0], best[1], f"{grid[best]:.3f}",
+                        f"{np.mean((eA[ia] + eB[ib]) / 2):.3f}", f"{np.mean(observed):.3f}"])
+    written.append(path)
 
 
 # ---- entry points ----------------------------------------------------------------------------
