@@ -73,6 +73,9 @@ target_include_directories(test_multihost PRIVATE ${PROJECT_SOURCE_DIR}/idl/incl
 target_link_libraries(test_hosts PRIVATE swarm_launch_hosts)
 add_dependencies(test_launch_hosts swarm world_server comm_bridge robot_agent)
 target_include_directories(test_launch_hosts PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
+# tools/shell_words.h through /bin/sh and bash, and the job lines build/bin/swarm emits.
+target_link_libraries(test_shell_words PRIVATE swarm_shell_words)
+add_dependencies(test_shell_words swarm)
 add_dependencies(test_experiment swarm)
 # The sweep tests run build/bin/swarm; test_slurm also deploy/local_slurm.sh (Slurm on localhost).
 add_dependencies(test_sweep swarm)

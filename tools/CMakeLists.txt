@@ -1,16 +1,20 @@
 # The `swarm` command line (build/bin/swarm).
 find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)
+# shell_words.h: the quoting of every word the tools write for a shell (job scripts, ssh).
+add_library(swarm_shell_words STATIC shell_words.cpp)
+target_include_directories(swarm_shell_words PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(swarm_shell_words PRIVATE swarm_warnings)
 # swarm launch --hosts: the inventory and the commands on each host (its own library for tests).
 add_library(swarm_launch_hosts STATIC hosts.cpp host_plan.cpp)
 add_library(swarm::launch_hosts ALIAS swarm_launch_hosts)
 target_include_directories(swarm_launch_hosts PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(swarm_launch_hosts PRIVATE yaml-cpp swarm_warnings)
+target_link_libraries(swarm_launch_hosts PUBLIC swarm_shell_words PRIVATE yaml-cpp swarm_warnings)
 add_executable(swarm swarm_main.cpp experiment.cpp sweep.cpp launch.cpp export.cpp)
 # swarm launch starts these from its own directory.
 add_dependencies(swarm world_server comm_bridge robot_agent)
-target_link_libraries(swarm PRIVATE swarm::world_server swarm::launch_hosts CLI11::CLI11 yaml-cpp
-  swarm_warnings)
+target_link_libraries(swarm PRIVATE swarm::world_server swarm::launch_hosts swarm_shell_words
+  CLI11::CLI11 yaml-cpp swarm_warnings)
 # `swarm view` (tools/view): the web viewer of recordings and live runs.
 add_subdirectory(view)
 target_link_libraries(swarm PRIVATE swarm::view)

@@ -1,7 +1,4 @@
 #include "experiment.h"
-#include "export.h"
-
-#include "sweep.h"
 
 #include <fcntl.h>
 #include <spawn.h>
@@ -29,6 +26,10 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+
+#include "export.h"
+#include "shell_words.h"
+#include "sweep.h"
 
 namespace fs = std::filesystem;
 extern char** environ;
@@ -251,17 +252,6 @@ std::string last_line(const fs::path& file) {
   return last;
 }
 
-}  // namespace
-
-std::string shell_quote(const std::string& s) {
-  if (!s.empty() && s.find_first_of(" \t'\"$\\*?[]()&;|<>") == std::string::npos) return s;
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-namespace {
-
 // Starts `swarm run` for one planned run, stdout and stderr to <dir>/log.txt; returns its pid.
 pid_t start_run(const std::string& self, const PlannedRun& r, const fs::path& dir) {
   std::vector<std::string> argv = {
@@ -275,7 +265,7 @@ pid_t start_run(const std::string& self, const PlannedRun& r, const fs::path& di
   {
     std::ofstream f(log);
     f << "$";
-    for (const auto& a : argv) f << " " << shell_quote(a);
+    for (const auto& a : argv) f << " " << shell_word(a);
     f << "\n";
   }
   std::vector<char*> cargs;
@@ -792,7 +782,7 @@ int run_experiment(const ExperimentOptions& o) {
   if (o.dry_run) {
     for (const PlannedRun* r : selected) {
       std::cout << r->id << " seed " << r->seed << " " << r->scenario;
-      for (const auto& s : r->sets) std::cout << " --set " << shell_quote(s);
+      for (const auto& s : r->sets) std::cout << " --set " << shell_word(s);
       std::cout << "\n";
     }
     std::cout << selected.size() << " runs";
@@ -906,10 +896,9 @@ int run_experiment(const ExperimentOptions& o) {
   if (o.only.empty()) write_results(o.out_dir, runs);
   std::size_t complete = 0;
   for (const PlannedRun* r : selected) complete += run_complete(runs_dir / r->id) ? 1 : 0;
-  const std::string results =
-      o.only.empty() ? "results in " + (out / "results.csv").string()
-                     : "merge the chunks with: swarm experiment " + shell_quote(out.string()) +
-                           " --merge";
+  const std::string results = o.only.empty() ? "results in " + (out / "results.csv").string()
+                                             : "merge the chunks with: swarm experiment " +
+                                                   shell_word(out.string()) + " --merge";
   if (g_signal != 0) {
     std::fprintf(stderr,
                  "experiment %s%s: interrupted with %zu of %zu runs complete; run the same "

@@ -96,9 +96,6 @@ std::vector<const PlannedRun*> incomplete_runs(const std::string& out_dir,
                                                const std::vector<const PlannedRun*>& runs,
                                                const std::string& plan);
 
-/// `s` quoted for a POSIX shell when it needs to be.
-std::string shell_quote(const std::string& s);
-
 /// A temporary path next to `target`, unique to this host and process (chunks share a directory).
 std::filesystem::path temporary_for(const std::filesystem::path& target);
 

@@ -330,28 +330,6 @@ Inventory load_inventory(const std::string& path, int robots, const std::string&
   return parse_inventory(ss.str(), path, robots, local_bin);
 }
 
-std::string shell_word(const std::string& word) {
-  const bool safe = !word.empty() && word.find_first_not_of(
-                                         "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                         "0123456789_-+=./:,@%") == std::string::npos;
-  if (safe) return word;
-  std::string out = "'";
-  for (char c : word) {
-    if (c == '\'') {
-      out += "'\\''";  // close the quotes, a quoted quote, open again
-    } else {
-      out += c;
-    }
-  }
-  return out + "'";
-}
-
-std::string shell_line(const std::vector<std::string>& words) {
-  std::string out;
-  for (const auto& w : words) out += (out.empty() ? "" : " ") + shell_word(w);
-  return out;
-}
-
 std::string remote_script(const std::vector<std::string>& argv) {
   // fd 3: ssh's stdout (the log); 1 and 2: ssh's stderr; 4: ssh's stdin, for the watcher only
   // (an asynchronous command's stdin is /dev/null unless redirected). The watcher holds none of

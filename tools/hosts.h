@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "shell_words.h"  // shell_word, shell_line: the quoting of the commands below
+
 namespace swarm {
 
 /// How `swarm launch` starts a command on a host.
@@ -64,13 +66,6 @@ Inventory load_inventory(const std::string& path, int robots, const std::string&
 
 /// Robot ids from a list such as "0-4,7" (ranges inclusive); throws std::invalid_argument.
 std::vector<int> parse_robot_list(const std::string& text);
-
-/// `word` quoted for a POSIX shell: as is when it has only characters no shell treats
-/// specially, else in single quotes. (experiment.h's shell_quote, for the job scripts, quotes
-/// only words with the characters it lists.)
-std::string shell_word(const std::string& word);
-/// The words quoted and joined by spaces: a POSIX shell runs it as exactly these words.
-std::string shell_line(const std::vector<std::string>& words);
 
 /// The remote shell script that runs `argv` under ssh: the process's spdlog log (its
 /// `--log /dev/fd/3`) goes to ssh's stdout and its own stdout and stderr to ssh's stderr;

@@ -15,6 +15,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "shell_words.h"
+
 namespace fs = std::filesystem;
 
 namespace swarm {
@@ -164,12 +166,12 @@ int emit_jobs(const ExperimentOptions& o, const Experiment& e, std::size_t runs,
   const std::string file = fs::weakly_canonical(fs::absolute(o.file)).string();
   const int jobs = o.jobs > 0 ? o.jobs : 1;
   // What every task runs; the chunk (--only K/N) comes after.
-  const std::string command = shell_quote(self) + " experiment " + shell_quote(file) + " --out " +
-                              shell_quote(out.string());
+  const std::string command =
+      shell_word(self) + " experiment " + shell_word(file) + " --out " + shell_word(out.string());
   std::string options;
   if (o.quick) options += " --quick";
   if (o.replications) options += " --replications " + std::to_string(*o.replications);
-  const std::string q_out = shell_quote(out.string());
+  const std::string q_out = shell_word(out.string());
   fs::create_directories(out / "logs");
 
   fs::path job_file;
@@ -205,7 +207,7 @@ int emit_jobs(const ExperimentOptions& o, const Experiment& e, std::size_t runs,
       << out.string() << " --merge`\n"
       << "#           names the unfinished tasks for sbatch --array=LIST\n"
       << "#   merge:  swarm experiment " << out.string() << " --merge   (-> results.csv)\n"
-      << "#           chained: sbatch --dependency=afterany:JOBID --wrap \"" << shell_quote(self)
+      << "#           chained: sbatch --dependency=afterany:JOBID --wrap \"" << shell_word(self)
       << " experiment " << out.string() << " --merge\"\n"
       << "#SBATCH --job-name=" << job_name << "\n"
       << "#SBATCH --array=0-" << n - 1 << "\n"
@@ -214,8 +216,8 @@ int emit_jobs(const ExperimentOptions& o, const Experiment& e, std::size_t runs,
       << "#SBATCH --output=" << out.string() << "/logs/slurm-%A_%a.out\n"
       << "set -eu\n"
       << ": \"${SLURM_ARRAY_TASK_ID:?run this script with sbatch (it is a job array)}\"\n"
-      << "exec " << command << " --only \"${SLURM_ARRAY_TASK_ID}/" << n << "\" --jobs \"${SLURM_CPUS_PER_TASK:-"
-      << jobs << "}\"" << options << "\n";
+      << "exec " << command << " --only \"${SLURM_ARRAY_TASK_ID}/" << n
+      << "\" --jobs \"${SLURM_CPUS_PER_TASK:-" << jobs << "}\"" << options << "\n";
     job_file = out / "slurm_array.sh";
     write_atomically(job_file, s.str(),
                      fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec |
@@ -246,7 +248,7 @@ int emit_jobs(const ExperimentOptions& o, const Experiment& e, std::size_t runs,
                "experiment %s: %zu runs (%zu already complete) in %d chunks of at most %zu runs "
                "-> %s\n",
                e.name.c_str(), runs, complete, n, per_chunk, job_file.string().c_str());
-  const std::string q_job = shell_quote(job_file.string());
+  const std::string q_job = shell_word(job_file.string());
   if (o.emit == "slurm") {
     std::printf("submit: sbatch %s   (sbatch options, e.g. --partition=P --time=H:MM:SS, before "
                 "the script)\n",
@@ -324,12 +326,12 @@ int merge_experiment(const std::string& dir) {
     const std::string job_file = (*emitted)["job_file"].get<std::string>();
     if ((*emitted)["scheduler"] == "slurm") {
       std::fprintf(stderr, "unfinished array tasks (of %d): resubmit with: sbatch --array=%s %s\n",
-                   n, index_list(chunks).c_str(), shell_quote(job_file).c_str());
+                   n, index_list(chunks).c_str(), shell_word(job_file).c_str());
     } else {
       std::fprintf(stderr,
                    "unfinished chunks (of %d): %s; run the job file again (complete runs are "
                    "skipped): parallel < %s\n",
-                   n, index_list(chunks).c_str(), shell_quote(job_file).c_str());
+                   n, index_list(chunks).c_str(), shell_word(job_file).c_str());
     }
   } else {
     std::fprintf(stderr, "run the rest with the experiment's swarm experiment command again\n");
