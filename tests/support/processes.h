@@ -54,11 +54,24 @@ class Processes {
     swarm::idl::remove_stale_port_files(domain);  // of earlier runs here (the world does it too)
   }
   ~Processes() {
+    // What still runs is stopped by pid: SIGTERM first, so that it closes its participant (Fast
+    // DDS removes a shared-memory port's files when the last process using it closes it, which a
+    // killed process never does), then SIGKILL for what is left after 5 s.
+    for (auto& [pid, name] : pids_) kill(pid, SIGTERM);
+    const auto deadline = Clock::now() + std::chrono::seconds(5);
+    while (!pids_.empty() && Clock::now() < deadline) {
+      for (auto it = pids_.begin(); it != pids_.end();) {
+        it = waitpid(it->first, nullptr, WNOHANG) == it->first ? pids_.erase(it) : std::next(it);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
     for (auto& [pid, name] : pids_) kill(pid, SIGKILL);
     for (auto& [pid, name] : pids_) waitpid(pid, nullptr, 0);
     if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) {
       // nothing to clean, or the tool is missing: either way nothing of ours is left running
     }
+    // The port files of processes the test killed, the discovery port's among them (its reader,
+    // the world, closed it, but a killed client never did), and the participant lock files.
     swarm::idl::remove_stale_port_files(domain_);
     swarm::idl::remove_unheld_lock_files(domain_);
     if (std::getenv("SWARM_KEEP_TEST_DIRS")) {

@@ -426,21 +426,30 @@ TEST_CASE("a second agent with a live id is refused, and a NaN speed is counted 
 
 TEST_CASE("without the comm bridge the world goes on and counts the ticks without deliveries",
           "[distributed][faults]") {
-  Processes p(36);
-  const std::string sc = p.write("bridge.yaml", small_scenario(4, 100.0, "clock: {step_deadline_s: 0.2}\n"));
-  p.start_world(sc, {"--lease", "1.5"});
-  const pid_t bridge = p.start_bridge();
-  for (int r = 0; r < 4; ++r) p.start_agent(r, {"--lease", "1.5"});
-  REQUIRE(p.wait_for_tick(100));
-  kill(bridge, SIGKILL);
-  REQUIRE(p.wait(bridge, 5) == 128 + SIGKILL);
-  REQUIRE(p.wait_world() == 0);
-  const auto s = p.summary();
-  REQUIRE(s["ticks"] == 1000);
-  REQUIRE(s["ticks_without_deliveries"].get<int>() >= 1);
-  REQUIRE(s["ticks_without_deliveries"].get<int>() < 1000);
-  REQUIRE(s["messages_delivered"].get<int>() > 0);
-  CHECK(p.wait_for_log("the comm bridge went away", 1));
+  {
+    Processes p(36);
+    const std::string sc =
+        p.write("bridge.yaml", small_scenario(4, 100.0, "clock: {step_deadline_s: 0.2}\n"));
+    p.start_world(sc, {"--lease", "1.5"});
+    const pid_t bridge = p.start_bridge();
+    for (int r = 0; r < 4; ++r) p.start_agent(r, {"--lease", "1.5"});
+    REQUIRE(p.wait_for_tick(100));
+    kill(bridge, SIGKILL);
+    REQUIRE(p.wait(bridge, 5) == 128 + SIGKILL);
+    REQUIRE(p.wait_world() == 0);
+    const auto s = p.summary();
+    REQUIRE(s["ticks"] == 1000);
+    REQUIRE(s["ticks_without_deliveries"].get<int>() >= 1);
+    REQUIRE(s["ticks_without_deliveries"].get<int>() < 1000);
+    REQUIRE(s["messages_delivered"].get<int>() > 0);
+    CHECK(p.wait_for_log("the comm bridge went away", 1));
+  }
+  // The killed bridge still counted as a user of the world's discovery port, so Fast DDS left
+  // its files when the world closed it, and `fastdds shm clean` does not see them (the port has
+  // no reader's lock file): the test's cleanup removes them.
+  const int discovery_port = swarm::idl::kDiscoveryPortBase + 36;
+  CHECK_FALSE(fs::exists(swarm::idl::shared_memory_port_file(discovery_port)));
+  CHECK_FALSE(fs::exists("/dev/shm/sem.fastrtps_port" + std::to_string(discovery_port) + "_mutex"));
 }
 
 TEST_CASE("agents and the bridge give up, saying so, when no world is heard for --give-up-after",

@@ -71,10 +71,10 @@ inline int lock_participant_id(int domain_id, int id) {
 
 /// Removes the Fast DDS shared-memory port files that dead processes of `domain_id` left behind
 /// (those of ids no live process holds, and the discovery server's port `discovery_port` if its
-/// server died; 0: the default port); `fastdds shm clean` leaves port files without a
-/// lock file of their own. For the start of a run (or of a restarted world) only: while a run
-/// goes on, a killed agent's files mark its ports as ones its peers may still hold open.
-/// Returns the number of files removed.
+/// server died, or if no process reads or maps it; 0: the default port); `fastdds shm clean`
+/// leaves port files without a lock file of their own. For the start of a run (or of a restarted
+/// world) and its end, once its processes are gone: while a run goes on, a killed agent's files
+/// mark its ports as ones its peers may still hold open. Returns the number of files removed.
 inline int remove_stale_port_files(int domain_id, int discovery_port = 0) {
   int removed = 0;
   for (int id = 0; id <= kMaxParticipantId; ++id) {
@@ -88,7 +88,16 @@ inline int remove_stale_port_files(int domain_id, int discovery_port = 0) {
   // a new server reusing it is never heard. The killed world's clients may have re-created the
   // port (to write to it), so it is removed only if its reader is known dead.
   const int port = discovery_port > 0 ? discovery_port : kDiscoveryPortBase + domain_id;
-  if (port_reader(port) == PortReader::dead) removed += remove_shared_memory_port(port);
+  const PortReader reader = port_reader(port);
+  // A port whose reader closed it (no lock file) while a killed client still counted as one of
+  // its users: Fast DDS removes a port's files when its last user closes it, which a killed
+  // process never does, and the port has no lock file for `fastdds shm clean` to find. Its
+  // files are left over once no process maps it (a live client maps it until it lets go).
+  if (reader == PortReader::dead ||
+      (reader == PortReader::none && ::access(shared_memory_port_file(port).c_str(), F_OK) == 0 &&
+       !port_mapped_by_others(port))) {
+    removed += remove_shared_memory_port(port);
+  }
   return removed;
 }
 
