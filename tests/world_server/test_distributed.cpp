@@ -79,8 +79,10 @@ TEST_CASE("a client waits for a silent world whose process lives, and starts ove
           "[distributed][world_watch]") {
   using namespace std::chrono_literals;
   swarm::idl::WorldWatch w(3s);
-  int reader = 1234;  // the pid that reads the world's discovery port
-  w.follow_world_process([&] { return reader; });
+  int reader = 1234;        // the pid that reads the world's discovery port
+  bool world_alive = true;  // whether process 1234 exists
+  w.follow_world_process([&] { return reader; },
+                         [&](int pid) { return pid == 1234 && world_alive; });
   const swarm::idl::WorldWatch::Clock::time_point t0{};
   w.connected();
   w.set_running(true);
@@ -93,9 +95,15 @@ TEST_CASE("a client waits for a silent world whose process lives, and starts ove
   // Heard again: neither.
   CHECK(w.heard(7, t0 + 11s, true));
   CHECK_FALSE(w.stalled(t0 + 12s));
-  // Its process gone, or another world's on the port: start over.
+  // The port without a reader while the world's process lives (a world reopening its port as
+  // it resumes): still a stall.
   reader = 0;
+  CHECK(w.stalled(t0 + 15s));
+  CHECK_FALSE(w.restart_due(t0 + 15s));
+  // Its process gone, or another world's on the port: start over.
+  world_alive = false;
   CHECK(w.restart_due(t0 + 15s) == std::string("nothing from the world"));
+  world_alive = true;
   reader = 999;
   CHECK(w.restart_due(t0 + 15s) == std::string("nothing from the world"));
   // A new participant remembers the process it hears first.

@@ -2,8 +2,11 @@
 // When a client of the world (an agent, the comm bridge) must start over with a new DDS
 // participant. Header-only and free of DDS, so the rule is unit-tested on its own.
 
+#include <signal.h>
+
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -12,6 +15,9 @@
 #include <string>
 
 namespace swarm::idl {
+
+/// Whether process `pid` exists (on this host).
+inline bool process_alive(int pid) { return pid > 0 && (::kill(pid, 0) == 0 || errno == EPERM); }
 
 /// A client's view of the world sessions it hears. Fast DDS does not recover by itself when
 /// the world is restarted on this host: the new discovery server re-creates its well-known
@@ -52,9 +58,14 @@ class WorldWatch {
 
   /// On one host: `reader_pid()` gives the pid of the process that serves the world (the reader
   /// of the discovery port; 0: none). The pid heard first on a participant is remembered; while
-  /// that process lives, silence is a stall, not a death.
-  void follow_world_process(std::function<int()> reader_pid) {
+  /// that process lives and no other process reads the port, silence is a stall, not a death.
+  /// (A world resuming from a stall reopens its port: for ~0.1 s the port has no reader while
+  /// the world lives; seen to make agents start over in a loaded test suite.) `alive(pid)`:
+  /// whether that process exists.
+  void follow_world_process(std::function<int()> reader_pid,
+                            std::function<bool(int)> alive = process_alive) {
     reader_pid_ = std::move(reader_pid);
+    alive_ = std::move(alive);
   }
 
   /// Whether the world's run is on (its status says so, or frames come), as the client last
@@ -89,7 +100,9 @@ class WorldWatch {
 
   /// Silent at `now`, but the world's process lives: the world stalls (follow_world_process()).
   bool stalled(Clock::time_point now) const {
-    return silent(now) && world_pid_ != 0 && reader_pid_ && reader_pid_() == world_pid_;
+    if (!silent(now) || world_pid_ == 0 || !reader_pid_) return false;
+    const int reader = reader_pid_();
+    return reader == world_pid_ || (reader == 0 && alive_(world_pid_));
   }
 
   /// How long the world has been silent at `now` (0 before any stream sample).
@@ -123,6 +136,7 @@ class WorldWatch {
   bool new_session_ = false;  // heard on this participant; cleared by connected()
   Clock::time_point last_heard_{};
   std::function<int()> reader_pid_;
+  std::function<bool(int)> alive_;
   int world_pid_ = 0;  // the world's process as first heard on this participant (0: unknown)
 };
 
