@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "files.h"
 #include "swarm/idl/participant_ids.h"
 
 extern char** environ;
@@ -31,13 +32,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 inline std::string bin(const std::string& name) { return std::string(SWARM_BIN_DIR) + "/" + name; }
-
-inline std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 inline nlohmann::json read_json(const fs::path& p) {
   std::ifstream in(p);

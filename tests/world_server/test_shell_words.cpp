@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "../support/cli.h"
+#include "../support/files.h"
 #include "../support/sweep.h"
 #include "shell_words.h"
 
@@ -26,6 +27,7 @@ namespace fs = std::filesystem;
 using swarm::shell_line;
 using swarm::shell_word;
 using swarm_test::Result;
+using swarm_test::slurp;
 
 namespace {
 
@@ -54,13 +56,6 @@ std::string run_shell(const std::string& shell, const std::string& script) {
   ::waitpid(pid, &status, 0);
   CHECK(WIFEXITED(status));
   return text;
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 constexpr std::size_t kSweepRuns = 6;  // swarm_test::small_sweep_text(): 2 grid points x 3
@@ -167,7 +162,7 @@ TEST_CASE("the parallel job lines hand swarm the experiment's paths unchanged, w
   REQUIRE(e.code == 0);
   // Each line, run by sh and by bash with --dry-run added, plans its chunk of this experiment.
   for (const std::string sh : {"sh", "bash"}) {
-    std::istringstream lines(read_text(out / "parallel_jobs.txt"));
+    std::istringstream lines(slurp(out / "parallel_jobs.txt"));
     std::multiset<std::string> ids;
     for (std::string line; std::getline(lines, line);) {
       const Result r = swarm_test::shell(sh + " -c " + shell_word(line + " --dry-run"));

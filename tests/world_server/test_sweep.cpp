@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "../support/cli.h"
+#include "../support/files.h"
 #include "../support/sweep.h"
 
 namespace fs = std::filesystem;
@@ -23,6 +24,7 @@ namespace {
 
 using swarm_test::Result;
 using swarm_test::shell;
+using swarm_test::slurp;
 using swarm_test::swarm;
 using swarm_test::TempDir;
 
@@ -42,13 +44,6 @@ std::vector<std::string> planned_ids(const std::string& file, const fs::path& ou
     if (line.rfind("c0", 0) == 0) ids.push_back(line.substr(0, line.find(' ')));
   }
   return ids;
-}
-
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 // The reference: the same experiment swept on this machine in one command.
@@ -133,12 +128,12 @@ TEST_CASE("chunks run at the same time into one directory merge into the local s
   cmd += "wait";
   REQUIRE(shell(cmd).code == 0);
   for (int k = 0; k < 3; ++k) {
-    const std::string log = read_file(dir.path / ("chunk" + std::to_string(k) + ".log"));
+    const std::string log = slurp(dir.path / ("chunk" + std::to_string(k) + ".log"));
     INFO(log);
     CHECK_THAT(log, Catch::Contains("2 runs: 2 ok"));
   }
   CHECK_FALSE(fs::exists(out / "results.csv"));
-  CHECK(read_file(out / "experiment.json") == read_file(local / "experiment.json"));
+  CHECK(slurp(out / "experiment.json") == slurp(local / "experiment.json"));
 
   const Result m = swarm("experiment " + out.string() + " --merge");
   INFO(m.output);
@@ -213,7 +208,7 @@ TEST_CASE("the Slurm script and the parallel job file run the plan they were emi
                    " --emit slurm --quick --replications 4 --jobs 2");
   INFO(e.output);
   REQUIRE(e.code == 0);
-  const std::string script = read_file(out / "slurm_array.sh");
+  const std::string script = slurp(out / "slurm_array.sh");
   INFO(script);
   // 2 x min(4, quick 2) = 4 runs: one chunk of at most 10.
   CHECK_THAT(script, Catch::Contains("#SBATCH --array=0-0\n"));
@@ -235,12 +230,11 @@ TEST_CASE("the Slurm script and the parallel job file run the plan they were emi
   REQUIRE(swarm("experiment " + fifteen + " --out " + (dir.path / "big").string() +
                 " --emit slurm")
               .code == 0);
-  CHECK_THAT(read_file(dir.path / "big" / "slurm_array.sh"),
-             Catch::Contains("#SBATCH --array=0-2\n"));
+  CHECK_THAT(slurp(dir.path / "big" / "slurm_array.sh"), Catch::Contains("#SBATCH --array=0-2\n"));
   REQUIRE(swarm("experiment " + fifteen + " --out " + (dir.path / "big").string() +
                 " --emit parallel")
               .code == 0);
-  const std::string jobs = read_file(dir.path / "big" / "parallel_jobs.txt");
+  const std::string jobs = slurp(dir.path / "big" / "parallel_jobs.txt");
   std::istringstream lines(jobs);
   std::string line;
   int count = 0;
@@ -252,7 +246,7 @@ TEST_CASE("the Slurm script and the parallel job file run the plan they were emi
   REQUIRE(swarm("experiment " + fifteen + " --out " + (dir.path / "big").string() +
                 " --emit parallel --chunk-size 4")
               .code == 0);
-  CHECK_THAT(read_file(dir.path / "big" / "parallel_jobs.txt"), Catch::Contains("--only 7/8 "));
+  CHECK_THAT(slurp(dir.path / "big" / "parallel_jobs.txt"), Catch::Contains("--only 7/8 "));
 }
 
 TEST_CASE("GNU parallel runs the job file through --sshloginfile and the merge equals the "
@@ -277,7 +271,7 @@ TEST_CASE("GNU parallel runs the job file through --sshloginfile and the merge e
   INFO(p.output);
   REQUIRE(p.code == 0);
   // The job log has one line per job (and a header), each with exit value 0.
-  std::istringstream log(read_file(out / "logs" / "parallel.log"));
+  std::istringstream log(slurp(out / "logs" / "parallel.log"));
   std::string line;
   std::getline(log, line);
   int jobs = 0;
