@@ -7,6 +7,7 @@
 #include <memory>
 #include <vector>
 
+#include "../support/source_answers.h"
 #include "swarm/control/controller.h"
 #include "swarm/control/nss_foraging_controller.h"
 #include "swarm/control/social_odometry.h"
@@ -40,21 +41,9 @@ SensorFrame frame(Tick tick, GroundColour ground) {
 }
 
 /// An answer from robot `sender` to robot 0 about the source, which then lies at (x, 0) in
-/// robot 0's frame: sender seen at bearing 0, 0.5 m away, alpha = pi.
+/// robot 0's frame: sender seen at bearing 0, 0.5 m away.
 ReceivedMessage source_answer(RobotId sender, double x) {
-  SocialMessage m;
-  m.has_answer = true;
-  m.area = Area::kSource;
-  m.target = 0;
-  m.shared.distance_m = x - 0.5;
-  m.shared.alpha_rad = kPi;
-  m.confidence = 1.0;
-  ReceivedMessage r;
-  r.sender = sender;
-  r.range_m = 0.5;
-  r.bearing_rad = 0.0;
-  encode_social_message(m, r.payload);
-  return r;
+  return swarm_test::source_answer(sender, x, 0.5);
 }
 
 /// A frame in which the robot drove `m` metres straight ahead during the previous tick.

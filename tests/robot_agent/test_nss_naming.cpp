@@ -4,13 +4,12 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
+#include "../support/source_answers.h"
 #include "swarm/control/nss_naming_controller.h"
 
 using namespace swarm;
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 ControllerContext context(RobotId id, nlohmann::json params) {
   ControllerContext c;
@@ -29,6 +28,11 @@ SensorFrame frame(RobotId id, Tick tick, GroundColour ground = GroundColour::kWh
   f.tick = tick;
   f.ground = ground;
   return f;
+}
+
+/// A source answer from `sender` to robot 0 placing the source at (x, 0): sender 0.1 m ahead.
+ReceivedMessage answer(RobotId sender, double x) {
+  return swarm_test::source_answer(sender, x, 0.1);
 }
 
 ReceivedMessage word_from(RobotId sender, WordId w, double range = 0.1, double bearing = 0.0) {
@@ -237,22 +241,6 @@ TEST_CASE(
     "nss_naming: in the nest a committed neighbour's source recruits at P_rho, another "
     "source's inhibits at P_sigma (nest_interactions.h)",
     "[nss_naming]") {
-  // A source answer from `sender` to robot 0 placing the source at (x, 0): sender 0.1 m ahead.
-  auto answer = [](RobotId sender, double x) {
-    SocialMessage m;
-    m.has_answer = true;
-    m.area = Area::kSource;
-    m.target = 0;
-    m.shared.distance_m = x - 0.1;
-    m.shared.alpha_rad = kPi;
-    m.confidence = 1.0;
-    ReceivedMessage r;
-    r.sender = sender;
-    r.range_m = 0.1;
-    r.bearing_rad = 0.0;
-    encode_social_message(m, r.payload);
-    return r;
-  };
   const std::uint64_t trials = 2000;
   const double p = 0.4;
   std::uint64_t recruited = 0, inhibited = 0, tried = 0;
@@ -295,23 +283,7 @@ TEST_CASE(
     "nest interactions: with reset_on_change an answer heard before the robot's own commitment "
     "changed no longer recruits; without it, it stands for memory_steps",
     "[nss_naming][nss]") {
-  // Robot 0 in the nest; neighbour 6, 0.1 m ahead, answers it about a source at (x, 0), x < 0:
-  // the source lies behind the sender (alpha 0: phi = gamma + alpha - pi = -pi).
-  auto answer = [](RobotId sender, double x) {
-    SocialMessage m;
-    m.has_answer = true;
-    m.area = Area::kSource;
-    m.target = 0;
-    m.shared.distance_m = 0.1 - x;
-    m.shared.alpha_rad = 0.0;
-    m.confidence = 1.0;
-    ReceivedMessage r;
-    r.sender = sender;
-    r.range_m = 0.1;
-    r.bearing_rad = 0.0;
-    encode_social_message(m, r.payload);
-    return r;
-  };
+  // Robot 0 in the nest; neighbour 6, 0.1 m ahead, answers it about a source at (x, 0).
   auto call = [](RobotId sender) {  // a message without an answer: heard, carries no source
     SocialMessage m;
     m.needs = kNeedNest | kNeedSource;
