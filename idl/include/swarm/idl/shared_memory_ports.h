@@ -17,11 +17,13 @@
 #include <sys/sysmacros.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -55,40 +57,35 @@ inline std::string proc_locks_file_id(const struct stat& st) {
   return id;
 }
 
-/// Port `port`'s reader, read off /proc/locks: probing the lock by taking it could make a
-/// reader that starts at that moment fail to take it.
-inline PortReader port_reader(int port) {
+/// The holder of port `port`'s lock file, read off /proc/locks: nullopt when the port has no lock
+/// file, 0 when no process holds it, else the holder's pid (-1: held, pid unreadable). (Probing the lock by taking it could
+/// make a reader that starts at that moment fail to take it.)
+inline std::optional<int> port_lock_holder(int port) {
   struct stat st {};
-  if (::stat((shared_memory_port_file(port) + "_el").c_str(), &st) != 0) return PortReader::none;
+  if (::stat((shared_memory_port_file(port) + "_el").c_str(), &st) != 0) return std::nullopt;
   const std::string file = " " + proc_locks_file_id(st) + " ";
   std::ifstream locks("/proc/locks");
   std::string line;
   while (std::getline(locks, line)) {
-    if (line.find(file) != std::string::npos && line.find("FLOCK") != std::string::npos) {
-      return PortReader::alive;
-    }
-  }
-  return PortReader::dead;
-}
-
-/// The pid of the process that reads port `port` (holds its lock file), read off /proc/locks;
-/// 0 when none does.
-inline int port_reader_pid(int port) {
-  struct stat st {};
-  if (::stat((shared_memory_port_file(port) + "_el").c_str(), &st) != 0) return 0;
-  const std::string file = " " + proc_locks_file_id(st) + " ";
-  std::ifstream locks("/proc/locks");
-  std::string line;
-  while (std::getline(locks, line)) {
-    if (line.find(file) == std::string::npos || line.find("FLOCK") == std::string::npos) continue;
-    // "3: FLOCK  ADVISORY  WRITE 2351 00:19:1234 0 EOF": the pid precedes the file.
     const auto at = line.find(file);
+    if (at == std::string::npos || line.find("FLOCK") == std::string::npos) continue;
+    // "3: FLOCK  ADVISORY  WRITE 2351 00:19:1234 0 EOF": the pid precedes the file.
     const auto start = line.rfind(' ', at - 1);
-    if (start == std::string::npos) return 0;
-    return std::atoi(line.c_str() + start + 1);
+    const int pid = start == std::string::npos ? 0 : std::atoi(line.c_str() + start + 1);
+    return pid > 0 ? pid : -1;
   }
   return 0;
 }
+
+/// Port `port`'s reader: whether a process holds its lock file.
+inline PortReader port_reader(int port) {
+  const std::optional<int> holder = port_lock_holder(port);
+  if (!holder) return PortReader::none;
+  return *holder != 0 ? PortReader::alive : PortReader::dead;
+}
+
+/// The pid of the process that reads port `port` (holds its lock file); 0 when none does.
+inline int port_reader_pid(int port) { return std::max(port_lock_holder(port).value_or(0), 0); }
 
 /// Whether a process other than this one maps port `port`'s segment, or a removed copy of it.
 inline bool port_mapped_by_others(int port) {
