@@ -58,8 +58,8 @@ inline std::string proc_locks_file_id(const struct stat& st) {
 }
 
 /// The holder of port `port`'s lock file, read off /proc/locks: nullopt when the port has no lock
-/// file, 0 when no process holds it, else the holder's pid (-1: held, pid unreadable). (Probing the lock by taking it could
-/// make a reader that starts at that moment fail to take it.)
+/// file, 0 when no process holds it, else the holder's pid (-1: held, pid unreadable). (Probing the
+/// lock by taking it could make a reader that starts at that moment fail to take it.)
 inline std::optional<int> port_lock_holder(int port) {
   struct stat st {};
   if (::stat((shared_memory_port_file(port) + "_el").c_str(), &st) != 0) return std::nullopt;
