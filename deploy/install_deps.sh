@@ -33,7 +33,7 @@ install_node_packages() {
     echo "install_deps: npm install in $root"
     (cd "$root" && npm install --no-audit --no-fund)
   fi
-  # The MCAP reference reader of tests/world_server/test_recording.cpp: @mcap/core and fzstd at
+  # The MCAP reference reader of tests/world_server/recording/test_recording.cpp: @mcap/core and fzstd at
   # the versions of tests/mcap_reader/package-lock.json, into tests/mcap_reader/node_modules.
   local reader="$root/tests/mcap_reader"
   if [[ -f $reader/node_modules/@mcap/core/package.json && -f $reader/node_modules/fzstd/package.json ]]; then

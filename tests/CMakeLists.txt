@@ -4,27 +4,40 @@ include(Catch)
 add_library(swarm_catch_main OBJECT catch_main.cpp)
 target_link_libraries(swarm_catch_main PUBLIC Catch2::Catch2)
 
-# One executable per test file; tests/<part>/test_*.cpp links swarm::<part>.
-# CTest sees every Catch2 test case by name.
-function(swarm_add_tests part)
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/test_*.cpp)
+# One executable per test file; tests/<dir>/**/test_*.cpp (sub-folders mirror the sources') links
+# swarm::<library> (default: the folder's name). CTest sees every Catch2 test case by name,
+# prefixed with the top folder.
+function(swarm_add_tests dir)
+  set(library ${dir})
+  if(ARGC GREATER 1)
+    set(library ${ARGV1})
+  endif()
+  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/test_*.cpp)
   foreach(src IN LISTS sources)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src} $<TARGET_OBJECTS:swarm_catch_main>)
-    target_link_libraries(${name} PRIVATE Catch2::Catch2 swarm::${part} swarm_warnings)
+    target_link_libraries(${name} PRIVATE Catch2::Catch2 swarm::${library} swarm_warnings)
+    # Shared test helpers: #include "support/<name>.h".
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${name} PRIVATE
       SWARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SWARM_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
     # Exit code 77: the test could not run here and says why (e.g. test_multihost without root).
     # A Catch2 test case run alone exits with its number of failed test cases, 0 or 1.
-    catch_discover_tests(${name} TEST_PREFIX "${part}/" PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+    catch_discover_tests(${name} TEST_PREFIX "${dir}/" PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
   endforeach()
 endfunction()
 
-swarm_add_tests(robot_agent)
+# tests/robot_agent/firmware/ links swarm::firmware (the wire protocol, links, firmware loop);
+# tests/robot_agent/robot/ the robot interface alone; the rest the controllers. tests/tools/ runs build/bin/swarm and links
+# the world core.
+swarm_add_tests(robot_agent/firmware firmware)
+swarm_add_tests(robot_agent/robot robot)
+swarm_add_tests(robot_agent/control robot_agent)
+swarm_add_tests(robot_agent/studies robot_agent)
 swarm_add_tests(comm_model)
 swarm_add_tests(world_server)
+swarm_add_tests(tools world_server)
 swarm_add_tests(idl)
-swarm_add_tests(firmware)
 
 # ---- Link check (robot_agent) -------------------------------------------------------------------
 # The controller library links neither Fast DDS nor Box2D: its transitive link interface (walked
@@ -32,6 +45,11 @@ swarm_add_tests(firmware)
 # tests/link_check.cmake. Build swarm_robot_agent before running it.
 include(${CMAKE_CURRENT_SOURCE_DIR}/link_check.cmake)
 swarm_add_link_check(swarm_robot_agent "robot_agent: links neither Fast DDS nor Box2D")
+# The robot interface (swarm::robot) depends on no controller: neither the controllers' library
+# nor a controller's symbol (the comm model and the recorder link only this).
+swarm_add_link_check(swarm_robot "robot: the robot interface depends on no controller"
+  "(fastrtps|fastcdr|fastdds|box2d|swarm_robot_agent|swarm::robot_agent)"
+  "(eprosima::|(^|[^A-Za-z0-9_])b2[A-Z_]|swarm::[A-Za-z]*Controller|swarm::make_controller|swarm::controller_names)")
 # The firmware executable, and yaml-cpp too (docs/firmware.md): it takes its configuration from
 # the hello exchange, never from a scenario file.
 swarm_add_link_check(robot_firmware "robot_firmware: links neither Fast DDS, Box2D nor yaml-cpp"

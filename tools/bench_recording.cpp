@@ -17,9 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "swarm/world/mcap_recording.h"
-#include "swarm/world/scenario.h"
-#include "swarm/world/simulation.h"
+#include "swarm/recording/mcap_recording.h"
+#include "swarm/scenario/scenario.h"
+#include "swarm/run/simulation.h"
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "swarm/world/mcap_recording.h"
+#include "swarm/recording/mcap_recording.h"
 
 namespace fs = std::filesystem;
 

@@ -23,8 +23,8 @@
 #include "swarm/idl/join_timeout.h"
 #include "swarm/idl/participant_ids.h"
 #include "swarm/idl/security_files.h"
-#include "swarm/world/run_output.h"
-#include "swarm/world/scenario.h"
+#include "swarm/run/run_recorder.h"
+#include "swarm/scenario/scenario.h"
 
 extern char** environ;
 

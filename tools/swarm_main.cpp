@@ -19,8 +19,8 @@
 
 #include "swarm/control/controller.h"
 #include "swarm/idl/participant_ids.h"
-#include "swarm/world/scenario.h"
-#include "swarm/world/simulation.h"
+#include "swarm/scenario/scenario.h"
+#include "swarm/run/simulation.h"
 #include "swarm/view/view_command.h"
 #include "experiment.h"
 #include "export.h"

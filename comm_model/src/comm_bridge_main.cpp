@@ -19,7 +19,7 @@
 #include "swarm/idl/participant.h"
 #include "swarm/idl/shared_memory_ports.h"
 #include "swarm/idl/world_watch.h"
-#include "swarm/world/scenario.h"
+#include "swarm/scenario/scenario.h"
 #include "swarm_typesPubSubTypes.h"
 
 namespace {

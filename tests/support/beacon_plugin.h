@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "swarm/control/controller.h"
-#include "swarm/world/measure.h"
+#include "swarm/run/measure.h"
 
 namespace swarm_test {
 

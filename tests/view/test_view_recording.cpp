@@ -10,8 +10,8 @@
 
 #include "swarm/view/live_run.h"
 #include "swarm/view/recording.h"
-#include "swarm/world/scenario.h"
-#include "swarm/world/simulation.h"
+#include "swarm/scenario/scenario.h"
+#include "swarm/run/simulation.h"
 
 namespace fs = std::filesystem;
 using namespace swarm;

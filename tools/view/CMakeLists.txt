@@ -13,7 +13,7 @@ target_link_libraries(swarm_view
   PRIVATE PkgConfig::CPP_HTTPLIB swarm_warnings)
 target_compile_definitions(swarm_view PRIVATE SWARM_VIEW_WEB_DIR="${CMAKE_CURRENT_SOURCE_DIR}/web")
 # recording.mcap through the run layer's MCAP reader, where the tree has it.
-if(EXISTS ${PROJECT_SOURCE_DIR}/world_server/include/swarm/world/mcap_recording.h)
+if(EXISTS ${PROJECT_SOURCE_DIR}/world_server/include/swarm/recording/mcap_recording.h)
   target_sources(swarm_view PRIVATE src/mcap_source.cpp)
   target_compile_definitions(swarm_view PUBLIC SWARM_VIEW_MCAP)  # tests check it too
 endif()

@@ -1,5 +1,5 @@
 // The viewer's frames from recording.mcap, through the MCAP reader of the run layer
-// (swarm/world/mcap_recording.h).
+// (swarm/recording/mcap_recording.h).
 
 #include <cmath>
 #include <filesystem>
@@ -7,7 +7,7 @@
 #include <stdexcept>
 
 #include "swarm/view/recording.h"
-#include "swarm/world/mcap_recording.h"
+#include "swarm/recording/mcap_recording.h"
 
 namespace swarm::view {
 namespace {

@@ -5,9 +5,9 @@
 #include <vector>
 
 #include "swarm/comm/comm_model.h"
-#include "swarm/control/controller.h"
+#include "swarm/robot/telemetry.h"
 #include "swarm/robot/types.h"
-#include "swarm/world/items.h"
+#include "swarm/robot/items.h"
 #include "swarm_types.h"
 
 namespace swarm::idl {

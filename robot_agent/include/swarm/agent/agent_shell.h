@@ -11,7 +11,7 @@
 
 #include "swarm/control/controller.h"
 #include "swarm/idl/participant.h"
-#include "swarm/world/scenario.h"
+#include "swarm/scenario/scenario.h"
 
 namespace swarm {
 

@@ -13,7 +13,7 @@
 
 #include "swarm/robot/telemetry.h"
 #include "swarm/robot/types.h"
-#include "swarm/world/scenario.h"
+#include "swarm/scenario/scenario.h"
 
 namespace swarm::view {
 
@@ -73,7 +73,7 @@ class FrameSource {
 
 /// A recorded run directory read through today's CSV files: scenario.resolved.yaml,
 /// recording.csv, and when present recording_items.csv, recording_messages.csv,
-/// recording_telemetry.csv and timeseries.csv (see world_server/include/swarm/world/run_output.h).
+/// recording_telemetry.csv and timeseries.csv (see world_server/include/swarm/run/run_recorder.h).
 /// Loads everything at open (a 1000-robot, 600-tick recording takes about 30 MB).
 class CsvRecording : public FrameSource {
  public:
@@ -92,7 +92,7 @@ class CsvRecording : public FrameSource {
   TimeSeries timeseries_;
 };
 
-/// A recorded run directory read through recording.mcap (swarm/world/mcap_recording.h), and its
+/// A recorded run directory read through recording.mcap (swarm/recording/mcap_recording.h), and its
 /// timeseries.csv when present (else the recording's /metrics). Loads everything at open.
 /// Built only where the MCAP reader is (SWARM_VIEW_MCAP).
 std::unique_ptr<FrameSource> open_mcap_recording(const std::string& run_dir);

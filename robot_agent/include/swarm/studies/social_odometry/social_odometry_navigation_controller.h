@@ -1,0 +1,77 @@
+#pragma once
+// The "social_odometry_navigation" controller: the navigation task of spec section 3.3, robots
+// shuttling between the nest (black) and a painted source (grey), sharing area estimates by
+// social odometry (spec 3.1-3.2).
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+
+#include "swarm/control/controller.h"
+#include "swarm/studies/social_odometry/social_odometry_agent.h"
+
+namespace swarm {
+
+/// Five-state machine of spec 3.3: explore, go_to_source, leave_source, go_home, leave_home.
+///
+/// - explore: random walk until both areas are known (sensed or received); then leave_home /
+///   leave_source when on an area, else go_home when the source was visited last, else
+///   go_to_source.
+/// - go_to_source / go_home: head to the estimate, avoiding others; sensing the area starts
+///   leave_source / leave_home; coming within arrival_radius_m of the estimate without sensing
+///   the area forgets it and explores. Missing information at any time: explore.
+/// - leave_source / leave_home: cross the area straight on (the heading when the area was
+///   entered), dodging others; on exit the area is stored (mean of entry and exit points) and
+///   the robot heads to the other area.
+/// - round trip: counted each time the robot enters the nest after having left the source
+///   after having left the nest (nest -> source -> nest), whatever the state.
+/// - calls: explore asks for the missing areas and shares every known one; go_to_source and
+///   leave_home ask for the source, go_home and leave_source for the nest, sharing only the
+///   last visited area. With "pi" nothing is broadcast.
+///
+/// Parameters: SocialOdometryAgent::study1_parameters() (aggregation, beta, pi_source,
+/// communicate, encounter_gap_steps = 10, tau_steps = 150, rho, weight_goal, weight_long_range,
+/// weight_short_range, avoidance_range_m, base_speed_mps, arrival_radius_m).
+class SocialOdometryNavigationController : public Controller {
+ public:
+  /// Scenario name of this controller.
+  static constexpr const char* kName = "social_odometry_navigation";
+  /// The states, in telemetry order.
+  enum class State { kExplore, kGoToSource, kLeaveSource, kGoHome, kLeaveHome };
+  /// Telemetry name of a state ("explore", "go_to_source", ...).
+  static const char* state_name(State state);
+
+  /// The parameters with their ranges.
+  std::vector<ParamSpec> parameters() const override;
+  /// The states, the odometric pose, SocialOdometryAgent::estimate_numbers() and
+  /// "round_trips" (completed nest -> source -> nest trips).
+  TelemetrySpec telemetry_spec() const override;
+  /// The social_odometry measure.
+  std::vector<std::string> default_measures() const override { return {"social_odometry"}; }
+  /// Reads the parameters; throws std::invalid_argument on a bad value.
+  void init(const ControllerContext& context) override;
+  /// One control step.
+  ActuatorCommand step(const SensorFrame& frame) override;
+  /// Back to the state right after init().
+  void reset() override;
+  /// State, odometric pose, nest and source estimates, round trips.
+  void telemetry_into(Telemetry& out) const override;
+  /// True with aggregation "pi".
+  bool needs_true_pose() const override;
+
+  /// Current state.
+  State state() const { return state_; }
+  /// The shared core (memory, odometry), read-only.
+  const SocialOdometryAgent& agent() const { return agent_; }
+
+ private:
+  void update_state(const AreaCrossings& crossings);
+  void enter_leave(State leave);
+
+  SocialOdometryAgent agent_;
+  State state_ = State::kExplore;
+  double leave_heading_rad_ = 0.0;  // odometric direction kept while crossing an area
+  int trip_stage_ = 0;              // 0: -, 1: left the nest, 2: then left the source
+  std::uint32_t round_trips_ = 0;
+};
+
+}  // namespace swarm
