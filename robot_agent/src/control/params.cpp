@@ -1,7 +1,9 @@
 // Parameter declarations of controllers: ranges, choices, defaults.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 
 #include "swarm/control/controller.h"
 
@@ -86,6 +88,41 @@ nlohmann::json default_params(const std::vector<ParamSpec>& params) {
   nlohmann::json j = nlohmann::json::object();
   for (const ParamSpec& p : params) j[p.name] = p.default_value;
   return j;
+}
+
+ParamValues::ParamValues(std::string who, std::vector<ParamSpec> declared,
+                         const nlohmann::json& given)
+    : who_(std::move(who)), declared_(std::move(declared)), values_(default_params(declared_)) {
+  if (given.is_object()) values_.update(given);
+}
+
+const nlohmann::json& ParamValues::checked(const std::string& key) const {
+  const auto spec = std::find_if(declared_.begin(), declared_.end(),
+                                 [&](const ParamSpec& p) { return p.name == key; });
+  if (spec == declared_.end()) throw std::logic_error(who_ + ": " + key + " is not declared");
+  const nlohmann::json& value = values_.at(key);
+  const bool same_type =
+      value.is_number() ? spec->default_value.is_number() : value.type() == spec->default_value.type();
+  const std::string problem = same_type ? spec->problem(value) : "has the wrong type";
+  if (!problem.empty()) throw std::invalid_argument(who_ + ": " + key + " " + problem);
+  return value;
+}
+
+double ParamValues::number(const std::string& key) const { return checked(key).get<double>(); }
+
+int ParamValues::integer(const std::string& key) const { return checked(key).get<int>(); }
+
+bool ParamValues::flag(const std::string& key) const { return checked(key).get<bool>(); }
+
+std::size_t ParamValues::choice_index(const std::string& key) const {
+  const auto spec = std::find_if(declared_.begin(), declared_.end(),
+                                 [&](const ParamSpec& p) { return p.name == key; });
+  if (spec == declared_.end() || spec->choices.empty()) {
+    throw std::logic_error(who_ + ": " + key + " is not a declared choice");
+  }
+  const std::string value = checked(key).get<std::string>();
+  return static_cast<std::size_t>(std::find(spec->choices.begin(), spec->choices.end(), value) -
+                                  spec->choices.begin());
 }
 
 }  // namespace swarm

@@ -40,4 +40,36 @@ ParamSpec choice_param(std::string name, std::string default_value,
 /// Every parameter's default, as the `controller.params` object.
 nlohmann::json default_params(const std::vector<ParamSpec>& params);
 
+/// A controller's `controller.params` with every declared default merged in, read through the
+/// declarations: each read checks the value against its ParamSpec (type, range, choices) and
+/// throws std::invalid_argument "<who>: <key> <problem>" otherwise. The scenario loader has
+/// already refused such values; this guards controllers made without a scenario.
+class ParamValues {
+ public:
+  ParamValues(std::string who, std::vector<ParamSpec> declared, const nlohmann::json& given);
+  /// A number parameter's value.
+  double number(const std::string& key) const;
+  /// An integer parameter's value.
+  int integer(const std::string& key) const;
+  /// A flag's value.
+  bool flag(const std::string& key) const;
+  /// A choice parameter's value as the index of its declared choice.
+  std::size_t choice_index(const std::string& key) const;
+  /// A choice parameter's value as an enumeration whose values follow the declared choices'
+  /// order (the declaration is the one list of the names).
+  template <typename Enum>
+  Enum choice(const std::string& key) const {
+    return static_cast<Enum>(choice_index(key));
+  }
+  /// Every value, defaults merged.
+  const nlohmann::json& all() const { return values_; }
+
+ private:
+  const nlohmann::json& checked(const std::string& key) const;
+
+  std::string who_;
+  std::vector<ParamSpec> declared_;
+  nlohmann::json values_;
+};
+
 }  // namespace swarm

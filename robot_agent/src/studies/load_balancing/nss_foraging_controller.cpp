@@ -30,17 +30,9 @@ const char* NssForagingController::state_name(State state) {
 }
 
 std::vector<ParamSpec> NssForagingController::parameters() const {
-  // The shared core's parameters, less the mechanism (always the Weighted Average here, the
-  // oracle with force committed_perfect); rho defaults to spec 4's correlated walk.
-  std::vector<ParamSpec> p;
-  for (ParamSpec& n : SocialOdometryAgent::parameters()) {
-    if (n.name == "aggregation" || n.name == "beta" || n.name == "pi_source") continue;
-    if (n.name == "rho") {
-      n.default_value = 0.5;
-      n.meaning = "wrapped Cauchy concentration of the correlated walk (spec 4); 0: plain walk";
-    }
-    p.push_back(std::move(n));
-  }
+  // The shared core's, less the mechanism (always the Weighted Average here, the oracle with
+  // force committed_perfect).
+  std::vector<ParamSpec> p = SocialOdometryAgent::nss_parameters("4");
   p.push_back(number_param("p_go_home", 0.001, 0.0, 1.0, "",
                            "P_G per step: an uncommitted explorer heads to the nest"));
   p.push_back(number_param("p_abandon", 0.001, 0.0, 1.0, "",
@@ -81,46 +73,21 @@ TelemetrySpec NssForagingController::telemetry_spec() const {
 }
 
 void NssForagingController::init(const ControllerContext& context) {
-  nlohmann::json params = default_params();
-  if (context.params.is_object()) params.update(context.params);
-  const std::string prefix = std::string(kName) + ": ";
-  auto probability = [&](const char* key) {
-    const double p = params.at(key).get<double>();
-    if (!(p >= 0.0 && p <= 1.0)) throw std::invalid_argument(prefix + key + " must be in [0, 1]");
-    return p;
-  };
-  p_go_home_ = probability("p_go_home");
-  p_abandon_ = probability("p_abandon");
-  nest_params_.p_recruit = probability("p_recruit");
-  nest_params_.p_inhibit = probability("p_inhibit");
-  const std::string force = params.at("force").get<std::string>();
-  if (force == "none") {
-    force_ = Force::kNone;
-  } else if (force == "uncommitted") {
-    force_ = Force::kUncommitted;
-  } else if (force == "committed_perfect") {
-    force_ = Force::kCommittedPerfect;
-  } else {
-    throw std::invalid_argument(prefix + "force must be one of none, uncommitted, committed_perfect");
-  }
-  nest_params_.same_source_radius_m = params.at("same_source_radius_m").get<double>();
-  nest_params_.memory_steps = params.at("answer_memory_steps").get<int>();
-  grab_reach_m_ = params.at("grab_reach_m").get<double>();
-  pickup_retries_ = params.at("pickup_retries").get<int>();
-  pickup_patience_steps_ = params.at("pickup_patience_steps").get<int>();
-  if (!(nest_params_.same_source_radius_m >= 0.0) || !(grab_reach_m_ >= 0.0) ||
-      pickup_retries_ < 1) {
-    throw std::invalid_argument(prefix +
-                                "same_source_radius_m, grab_reach_m >= 0 and pickup_retries >= 1");
-  }
+  const ParamValues params(kName, parameters(), context.params);
+  p_go_home_ = params.number("p_go_home");
+  p_abandon_ = params.number("p_abandon");
+  nest_params_.p_recruit = params.number("p_recruit");
+  nest_params_.p_inhibit = params.number("p_inhibit");
+  force_ = params.choice<Force>("force");
+  nest_params_.same_source_radius_m = params.number("same_source_radius_m");
+  nest_params_.memory_steps = params.integer("answer_memory_steps");
+  grab_reach_m_ = params.number("grab_reach_m");
+  pickup_retries_ = params.integer("pickup_retries");
+  pickup_patience_steps_ = params.integer("pickup_patience_steps");
   // The shared core: Weighted Average, or the oracle for the perfect-information baseline.
-  nlohmann::json core = swarm::default_params(SocialOdometryAgent::parameters());
-  for (auto& [key, value] : params.items()) {
-    if (core.contains(key)) core[key] = value;
-  }
-  core["aggregation"] = force_ == Force::kCommittedPerfect ? "pi" : "wa";
-  core["beta"] = 10.0;
-  core["pi_source"] = params.at("perfect_source");
+  const nlohmann::json core = SocialOdometryAgent::nss_core_params(
+      params.all(), force_ == Force::kCommittedPerfect ? "pi" : "wa",
+      params.integer("perfect_source"));
   agent_.init(context, core, kName);
   reset();
 }

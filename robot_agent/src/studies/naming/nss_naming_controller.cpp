@@ -62,22 +62,15 @@ bool decode_naming_message(const std::vector<std::uint8_t>& b, NamingMessage& ou
 }
 
 std::vector<ParamSpec> NssNamingController::parameters() const {
-  // The shared core's parameters, less the mechanism (Weighted Average; the oracle when
-  // forced committed); rho defaults to the correlated walk of spec 5.
-  std::vector<ParamSpec> p;
-  for (ParamSpec& n : SocialOdometryAgent::parameters()) {
-    if (n.name == "aggregation" || n.name == "beta" || n.name == "pi_source") continue;
-    if (n.name == "rho") {
-      n.default_value = 0.5;
-      n.meaning = "wrapped Cauchy concentration of the correlated walk (spec 5); 0: plain walk";
-    }
+  // The shared core's, less the mechanism (Weighted Average; the oracle when forced committed).
+  std::vector<ParamSpec> p = SocialOdometryAgent::nss_parameters("5");
+  for (ParamSpec& n : p) {
     if (n.name == "avoidance_range_m") {
       // Spec 2's D_M of about 1 m keeps e-pucks out of each other's 0.2 m messaging range:
       // 60 times fewer contacts than at 0.3 m (docs/study3.md).
       n.default_value = 0.3;
       n.meaning = "D_M of long-range avoidance; 0.3 m for study 3's e-pucks (docs/study3.md)";
     }
-    p.push_back(std::move(n));
   }
   p.push_back(choice_param("game", "spatial", {"none", "classic", "spatial", "category"},
                            "naming game (spec 5.1, 5.2); none: foraging alone"));
@@ -137,53 +130,22 @@ TelemetrySpec NssNamingController::telemetry_spec() const {
 }
 
 void NssNamingController::init(const ControllerContext& context) {
-  nlohmann::json params = default_params();
-  if (context.params.is_object()) params.update(context.params);
+  const ParamValues params(kName, parameters(), context.params);
   const std::string prefix = std::string(kName) + ": ";
-  auto probability = [&](const char* key) {
-    const double p = params.at(key).get<double>();
-    if (!(p >= 0.0 && p <= 1.0)) throw std::invalid_argument(prefix + key + " must be in [0, 1]");
-    return p;
-  };
-  p_speak_ = probability("p_speak");
-  nest_params_.p_recruit = probability("p_recruit");
-  nest_params_.p_inhibit = probability("p_inhibit");
-  p_go_home_ = probability("p_go_home");
-  const std::string game = params.at("game").get<std::string>();
-  if (game == "none") {
-    game_ = Game::kNone;
-  } else if (game == "classic") {
-    game_ = Game::kClassic;
-  } else if (game == "spatial") {
-    game_ = Game::kSpatial;
-  } else if (game == "category") {
-    game_ = Game::kCategory;
-  } else {
-    throw std::invalid_argument(prefix + "game must be one of none, classic, spatial, category");
-  }
-  const std::string force = params.at("force").get<std::string>();
-  if (force == "none") {
-    force_ = Force::kNone;
-  } else if (force == "committed") {
-    force_ = Force::kCommitted;
-  } else if (force == "exploring") {
-    force_ = Force::kExploring;
-  } else {
-    throw std::invalid_argument(prefix + "force must be one of none, committed, exploring");
-  }
-  force_split_ = params.at("force_split").get<int>();
-  nest_known_at_start_ = params.at("nest_known_at_start").get<bool>();
-  r0_m_ = params.at("r0_m").get<double>();
-  blind_s_ = params.at("blind_s").get<double>();
-  nest_params_.same_source_radius_m = params.at("same_source_radius_m").get<double>();
-  nest_params_.memory_steps = params.at("answer_memory_steps").get<int>();
-  nest_params_.reset_on_change = params.at("answers_reset_on_change").get<bool>();
-  cross_straight_ = params.at("cross_straight").get<bool>();
-  if (!(r0_m_ > 0.0) || !(blind_s_ >= 0.0) || !(nest_params_.same_source_radius_m >= 0.0) ||
-      force_split_ < 0) {
-    throw std::invalid_argument(prefix +
-                                "r0_m > 0, blind_s >= 0, same_source_radius_m >= 0, force_split >= 0");
-  }
+  p_speak_ = params.number("p_speak");
+  nest_params_.p_recruit = params.number("p_recruit");
+  nest_params_.p_inhibit = params.number("p_inhibit");
+  p_go_home_ = params.number("p_go_home");
+  game_ = params.choice<Game>("game");
+  force_ = params.choice<Force>("force");
+  force_split_ = params.integer("force_split");
+  nest_known_at_start_ = params.flag("nest_known_at_start");
+  r0_m_ = params.number("r0_m");
+  blind_s_ = params.number("blind_s");
+  nest_params_.same_source_radius_m = params.number("same_source_radius_m");
+  nest_params_.memory_steps = params.integer("answer_memory_steps");
+  nest_params_.reset_on_change = params.flag("answers_reset_on_change");
+  cross_straight_ = params.flag("cross_straight");
   if (context.robot_id > 0xfffu && game_ != Game::kNone) {
     throw std::invalid_argument(prefix + "word ids hold robot ids below 4096 only");
   }
@@ -191,12 +153,8 @@ void NssNamingController::init(const ControllerContext& context) {
   if (force_ == Force::kCommitted && static_cast<int>(context.true_sources.size()) <= source) {
     throw std::invalid_argument(prefix + "force committed needs two sources (one when every id is below force_split)");
   }
-  nlohmann::json core = swarm::default_params(SocialOdometryAgent::parameters());
-  for (auto& [key, value] : params.items()) {
-    if (core.contains(key)) core[key] = value;
-  }
-  core["aggregation"] = force_ == Force::kCommitted ? "pi" : "wa";
-  core["pi_source"] = force_ == Force::kCommitted ? source : 0;
+  const nlohmann::json core = SocialOdometryAgent::nss_core_params(
+      params.all(), force_ == Force::kCommitted ? "pi" : "wa", force_ == Force::kCommitted ? source : 0);
   agent_.init(context, core, kName);
   minimal_ = MinimalNamingGame(game_ == Game::kClassic ? MinimalGame::kClassic : MinimalGame::kSpatial,
                                context.robot_id);

@@ -43,6 +43,31 @@ std::vector<ParamSpec> SocialOdometryAgent::study1_parameters() {
   return p;
 }
 
+std::vector<ParamSpec> SocialOdometryAgent::nss_parameters(const char* spec_section) {
+  std::vector<ParamSpec> p;
+  for (ParamSpec& n : parameters()) {
+    if (n.name == "aggregation" || n.name == "beta" || n.name == "pi_source") continue;
+    if (n.name == "rho") {
+      n.default_value = 0.5;
+      n.meaning = std::string("wrapped Cauchy concentration of the correlated walk (spec ") +
+                  spec_section + "); 0: plain walk";
+    }
+    p.push_back(std::move(n));
+  }
+  return p;
+}
+
+nlohmann::json SocialOdometryAgent::nss_core_params(const nlohmann::json& params,
+                                                    const char* aggregation, int pi_source) {
+  nlohmann::json core = default_params(parameters());
+  for (auto& [key, value] : params.items()) {
+    if (core.contains(key)) core[key] = value;
+  }
+  core["aggregation"] = aggregation;
+  core["pi_source"] = pi_source;
+  return core;
+}
+
 std::vector<TelemetryValueSpec> SocialOdometryAgent::estimate_numbers() {
   constexpr double kFar = 1e7;  // m: beyond any arena
   std::vector<TelemetryValueSpec> v;

@@ -86,7 +86,7 @@ class NssForagingController : public Controller {
   static constexpr const char* kName = "nss_foraging";
   /// Behaviours, in telemetry order.
   enum class State { kExplore, kToSource, kPickUp, kToNest, kInNest };
-  /// Forced modes of the baselines (spec 7).
+  /// Forced modes of the baselines (spec 7), in the order of `force`'s declared choices.
   enum class Force { kNone, kUncommitted, kCommittedPerfect };
   /// Telemetry name of a state ("explore", "to_source", "pick_up", "to_nest", "in_nest").
   static const char* state_name(State state);

@@ -92,9 +92,9 @@ class NssNamingController : public Controller {
   static constexpr const char* kName = "nss_naming";
   /// Behaviours, in telemetry order.
   enum class State { kExplore, kToSource, kOnSource, kToNest, kInNest };
-  /// The naming game played.
+  /// The naming game played, in the order of `game`'s declared choices.
   enum class Game { kNone, kClassic, kSpatial, kCategory };
-  /// Forced modes of the topology experiment.
+  /// Forced modes of the topology experiment, in the order of `force`'s declared choices.
   enum class Force { kNone, kCommitted, kExploring };
 
   /// The parameters with their ranges.

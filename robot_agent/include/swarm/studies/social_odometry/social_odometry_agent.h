@@ -46,6 +46,15 @@ class SocialOdometryAgent {
   /// parameters() with study 1's defaults: tau_steps 150, plus encounter_gap_steps (10) and
   /// wa_confidence ("mean").
   static std::vector<ParamSpec> study1_parameters();
+  /// parameters() as the NSS controllers (studies 2 and 3) declare them: less the mechanism
+  /// (aggregation, beta, pi_source: always the Weighted Average, or the oracle), rho defaulting
+  /// to the correlated walk of spec `spec_section`.
+  static std::vector<ParamSpec> nss_parameters(const char* spec_section);
+  /// The shared core's parameters (as init() takes them) from an NSS controller's `params`:
+  /// every key of parameters() taken from `params` when present, with the mechanism set to
+  /// `aggregation` ("wa" or "pi") and `pi_source`.
+  static nlohmann::json nss_core_params(const nlohmann::json& params, const char* aggregation,
+                                        int pi_source);
   /// Telemetry numbers both controllers report: nest_x_m, nest_y_m, nest_confidence,
   /// source_x_m, source_y_m, source_confidence (odometric frame; confidence 0 = unknown).
   static std::vector<TelemetryValueSpec> estimate_numbers();
