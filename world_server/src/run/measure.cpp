@@ -160,6 +160,13 @@ std::unique_ptr<Measure> make_measure(const std::string& name) {
 
 std::vector<std::string> measure_names() { return registry().names(); }
 
+MeasureCatalog measure_catalog() {
+  return {measure_names(), [](const std::string& name) {
+            const auto measure = make_measure(name);
+            return measure ? measure->required_numbers() : std::vector<std::string>{};
+          }};
+}
+
 bool register_measure(const std::string& name, MeasureFactory factory) {
   if (general_table().count(name)) return false;
   return registry().add(name, std::move(factory));

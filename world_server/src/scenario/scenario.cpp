@@ -13,7 +13,6 @@
 #include <unordered_map>
 
 #include "swarm/control/controller.h"
-#include "swarm/run/measure.h"
 #include "swarm/robot/geometry.h"
 #include "swarm/robot/random.h"
 
@@ -549,7 +548,8 @@ void read_measures(MapReader& root, Scenario& sc) {
     return;
   }
   const YAML::Node list = root.child("measures");
-  const auto known = measure_names();
+  const MeasureCatalog catalog = measure_catalog();
+  const std::vector<std::string>& known = catalog.names;
   std::string known_text;
   for (const auto& k : known) known_text += (known_text.empty() ? "" : ", ") + k;
   if (!list.IsSequence()) {
@@ -571,7 +571,7 @@ void read_measures(MapReader& root, Scenario& sc) {
       continue;
     }
     std::string missing;
-    for (const auto& number : make_measure(name)->required_numbers()) {
+    for (const auto& number : catalog.required_numbers(name)) {
       if (spec.number_index(number) < 0) missing += (missing.empty() ? "" : ", ") + number;
     }
     if (!missing.empty()) {

@@ -2,6 +2,7 @@
 // A scenario: everything that defines one run (spec sections 1-6), loaded from YAML.
 
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
@@ -131,6 +132,17 @@ class ScenarioError : public std::runtime_error {
  private:
   std::vector<ScenarioIssue> issues_;
 };
+
+/// What the scenario reader checks a scenario's `measures` against, without depending on the
+/// measures: the names a scenario may list and the telemetry numbers each one reads. The run
+/// layer's measure registry provides it (world_server/src/run/measure.cpp).
+struct MeasureCatalog {
+  std::vector<std::string> names;  ///< registered measures a scenario may list, sorted
+  /// The telemetry numbers measure `name` reads (a name of `names`).
+  std::function<std::vector<std::string>(const std::string& name)> required_numbers;
+};
+/// The registered measures, as the scenario reader sees them.
+MeasureCatalog measure_catalog();
 
 /// Loads and validates a scenario file, applying `overrides` ("key.path=value") first.
 /// Throws ScenarioError naming file, line and key path of every problem.
