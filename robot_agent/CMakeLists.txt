@@ -4,6 +4,7 @@
 add_library(swarm_robot
   src/robot/robot_spec.cpp
   src/robot/telemetry.cpp
+  src/robot/types.cpp
 )
 add_library(swarm::robot ALIAS swarm_robot)
 target_include_directories(swarm_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -35,12 +35,8 @@ constexpr std::size_t kMaxPayloadBytes = 48 * 1024;
 /// Largest message on the wire.
 constexpr std::size_t kMaxMessageBytes = kHeaderBytes + kMaxPayloadBytes + kCrcBytes;
 
-/// Bounds of the variable parts (the DDS types' bounds where those exist).
-constexpr std::size_t kMaxProximity = 64;        ///< proximity readings per frame
-constexpr std::size_t kMaxNeighbours = 256;      ///< range-and-bearing neighbours per frame
-constexpr std::size_t kMaxMessages = 256;        ///< messages delivered per frame
-constexpr std::size_t kMaxBlobs = 256;           ///< camera blobs per frame
-constexpr std::size_t kMaxPayload = 64;          ///< bytes of one broadcast message
+/// Bounds of the variable parts; a frame's and a command's are the robot interface's
+/// (kMaxProximity, kMaxNeighbours, kMaxMessages, kMaxBlobs, kMaxPayload in swarm/robot/types.h).
 constexpr std::size_t kMaxKindChars = 32;        ///< robot kind name
 constexpr std::size_t kMaxControllerChars = 64;  ///< controller name
 constexpr std::size_t kMaxParamsChars = 16 * 1024;  ///< controller parameters, JSON text

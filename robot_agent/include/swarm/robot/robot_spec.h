@@ -4,6 +4,8 @@
 #include <optional>
 #include <string>
 
+#include "swarm/robot/fields.h"
+
 namespace swarm {
 
 /// Supported robot kinds.
@@ -31,6 +33,24 @@ struct RobotSpec {
   bool has_gripper = true;               ///< the robot has a gripper
   double wheel_noise_sigma = 0.05;       ///< sigma of the multiplicative wheel noise N(1, sigma)
 };
+/// RobotSpec's fields, in the order the wire's config carries them (swarm/robot/fields.h); the
+/// two counts travel as 16-bit integers.
+#define SWARM_ROBOT_SPEC_FIELDS(FIELD, BOUNDED) \
+  BOUNDED(kind, RobotKind::kEpuck)              \
+  FIELD(radius_m)                               \
+  FIELD(height_m)                               \
+  FIELD(wheel_base_m)                           \
+  FIELD(max_speed_mps)                          \
+  FIELD(mass_kg)                                \
+  BOUNDED(proximity_count, 0xFFFF)              \
+  FIELD(proximity_range_m)                      \
+  FIELD(rab_range_m)                            \
+  FIELD(message_range_m)                        \
+  BOUNDED(payload_bytes, 0xFFFF)                \
+  FIELD(camera_range_m)                         \
+  FIELD(has_gripper)                            \
+  FIELD(wheel_noise_sigma)
+SWARM_CHECK_FIELD_LIST(RobotSpec, SWARM_ROBOT_SPEC_FIELDS);
 
 /// Spec section 1 defaults for a robot kind.
 RobotSpec default_robot_spec(RobotKind kind);

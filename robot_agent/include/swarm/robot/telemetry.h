@@ -58,6 +58,14 @@ struct Telemetry {
   /// A telemetry of `spec`'s shape: state 0, numbers 0, lists empty.
   static Telemetry shaped(const TelemetrySpec& spec);
 };
+/// Telemetry's fields, in the order the wire carries them (swarm/robot/fields.h).
+#define SWARM_TELEMETRY_FIELDS(FIELD, BOUNDED)  \
+  FIELD(state)                                  \
+  FIELD(has_odometry)                           \
+  FIELD(odometry_pose)                          \
+  BOUNDED(numbers, kMaxTelemetryNumbers)        \
+  BOUNDED(lists, kMaxTelemetryLists, kMaxTelemetryListLength)
+SWARM_CHECK_FIELD_LIST(Telemetry, SWARM_TELEMETRY_FIELDS);
 
 /// Name of the state `telemetry` is in ("?" when its index is out of range).
 const std::string& state_of(const TelemetrySpec& spec, const Telemetry& telemetry);
