@@ -6,8 +6,9 @@
 namespace swarm::idl {
 namespace {
 
-// Each core struct and its DDS counterpart are tied by one `transfer` overload that lists their
-// fields once; the direction tag says which side is written. `ToDds` reads the core side only
+// Each core struct and its DDS counterpart are tied by one `transfer` overload, made from the
+// struct's field list (swarm/robot/fields.h) where it has one; the direction tag says which side
+// is written. `ToDds` reads the core side only
 // (the converters below take it const and cast that away for this one purpose).
 struct ToDds {};
 struct FromDds {};
@@ -24,35 +25,20 @@ void transfer(FromDds, A& core, B& dds) {
   core = static_cast<A>(dds);
 }
 // Enumerations travel as octets; an unknown value becomes the last one declared (`max`).
-template <typename E>
-void transfer_enum(ToDds, E& core, std::uint8_t& dds, E) {
+template <typename E, typename = std::enable_if_t<std::is_enum_v<E>>>
+void transfer(ToDds, E& core, std::uint8_t& dds, E) {
   dds = static_cast<std::uint8_t>(core);
 }
-template <typename E>
-void transfer_enum(FromDds, E& core, std::uint8_t& dds, E max) {
+template <typename E, typename = std::enable_if_t<std::is_enum_v<E>>>
+void transfer(FromDds, E& core, std::uint8_t& dds, E max) {
   core = static_cast<E>(std::min<int>(dds, static_cast<int>(max)));
 }
 
+// Byte and integer lists travel whole, as they always did: the sample's buffer is sized for
+// every sequence at its IDL bound, so one over-long list still fits, and the receiver's checks
+// (oversize_message, telemetry_problem) see its true length.
 template <typename D>
-void transfer(D d, Pose& c, swarm_dds::Pose2& s) {
-  transfer(d, c.x_m, s.x_m());
-  transfer(d, c.y_m, s.y_m());
-  transfer(d, c.theta_rad, s.theta_rad());
-}
-template <typename D>
-void transfer(D d, ProximityReading& c, swarm_dds::ProximityReading& s) {
-  transfer(d, c.angle_rad, s.angle_rad());
-  transfer(d, c.detected, s.detected());
-  transfer(d, c.distance_m, s.distance_m());
-}
-template <typename D>
-void transfer(D d, NeighbourReading& c, swarm_dds::NeighbourReading& s) {
-  transfer(d, c.id, s.id());
-  transfer(d, c.range_m, s.range_m());
-  transfer(d, c.bearing_rad, s.bearing_rad());
-}
-template <typename D>
-void transfer(D, std::vector<std::uint8_t>& c, std::vector<std::uint8_t>& s) {
+void transfer(D, std::vector<std::uint8_t>& c, std::vector<std::uint8_t>& s, std::size_t = 0) {
   if constexpr (std::is_same_v<D, ToDds>) {
     s = c;
   } else {
@@ -60,37 +46,18 @@ void transfer(D, std::vector<std::uint8_t>& c, std::vector<std::uint8_t>& s) {
   }
 }
 template <typename D>
-void transfer(D d, ReceivedMessage& c, swarm_dds::ReceivedMessage& s) {
-  transfer(d, c.sender, s.sender());
-  transfer(d, c.range_m, s.range_m());
-  transfer(d, c.bearing_rad, s.bearing_rad());
-  transfer(d, c.payload, s.payload());
-}
-template <typename D>
-void transfer(D d, CameraBlob& c, swarm_dds::CameraBlob& s) {
-  transfer(d, c.range_m, s.range_m());
-  transfer(d, c.bearing_rad, s.bearing_rad());
-}
-template <typename D>
-void transfer(D, std::vector<std::int32_t>& c, swarm_dds::IntList& s) {
+void transfer(D, std::vector<std::int32_t>& c, swarm_dds::IntList& s, std::size_t) {
   if constexpr (std::is_same_v<D, ToDds>) {
     s.values(c);
   } else {
     c = s.values();
   }
 }
-template <typename D>
-void transfer(D d, CommStats& c, swarm_dds::CommCounts& s) {
-  transfer(d, c.sent, s.sent());
-  transfer(d, c.rejected_oversize, s.rejected_oversize());
-  transfer(d, c.delivered, s.delivered());
-  transfer(d, c.occluded, s.occluded());
-  transfer(d, c.collided, s.collided());
-  transfer(d, c.dropped, s.dropped());
-}
-// Sequences: element by element, at most `bound` elements towards DDS (the IDL's bound).
-template <typename D, typename A, typename B>
-void transfer(D d, std::vector<A>& c, std::vector<B>& s, std::size_t bound = SIZE_MAX) {
+// Other sequences: element by element, at most `bound` elements towards DDS (the IDL's bound);
+// `element_bounds` are the elements' own.
+template <typename D, typename A, typename B, typename... ElementBounds>
+void transfer(D d, std::vector<A>& c, std::vector<B>& s, std::size_t bound = SIZE_MAX,
+              ElementBounds... element_bounds) {
   if constexpr (std::is_same_v<D, ToDds>) {
     s.resize(std::min(c.size(), bound));
   } else {
@@ -104,43 +71,34 @@ void transfer(D d, std::vector<A>& c, std::vector<B>& s, std::size_t bound = SIZ
         c[i] = static_cast<A>(s[i]);
       }
     } else {
-      transfer(d, c[i], s[i]);
+      transfer(d, c[i], s[i], element_bounds...);
     }
   }
 }
-template <typename D>
-void transfer(D d, Telemetry& c, swarm_dds::ControllerTelemetry& s) {
-  transfer(d, c.state, s.state());
-  transfer(d, c.has_odometry, s.has_odometry());
-  transfer(d, c.odometry_pose, s.odometry_pose());
-  transfer(d, c.numbers, s.numbers(), kMaxTelemetryNumbers);
-  transfer(d, c.lists, s.lists(), kMaxTelemetryLists);
-}
-template <typename D>
-void transfer(D d, SensorFrame& c, swarm_dds::SensorFrame& s) {
-  transfer(d, c.robot_id, s.robot_id());
-  transfer(d, c.tick, s.tick());
-  transfer_enum(d, c.ground, s.ground(), GroundColour::kBlack);
-  transfer(d, c.proximity, s.proximity(), 64);
-  transfer(d, c.neighbours, s.neighbours(), 256);
-  transfer(d, c.messages, s.messages(), 256);
-  transfer(d, c.blobs, s.blobs(), 256);
-  transfer(d, c.gripper_holding, s.gripper_holding());
-  transfer(d, c.odometry_left_m, s.odometry_left_m());
-  transfer(d, c.odometry_right_m, s.odometry_right_m());
-  transfer(d, c.has_true_pose, s.has_true_pose());
-  transfer(d, c.true_pose, s.true_pose());
-}
-template <typename D>
-void transfer(D d, ActuatorCommand& c, swarm_dds::ActuatorCommand& s) {
-  transfer(d, c.robot_id, s.robot_id());
-  transfer(d, c.tick, s.tick());
-  transfer(d, c.left_mps, s.left_mps());
-  transfer(d, c.right_mps, s.right_mps());
-  transfer_enum(d, c.gripper, s.gripper(), GripperAction::kDrop);
-  transfer(d, c.broadcast, s.broadcast());
-  transfer(d, c.message, s.message());
-}
+
+// The structs of the robot interface and the comm model's counts, from their field lists
+// (swarm/robot/fields.h): each field `name` of the core struct meets the DDS accessor of the
+// same name.
+#define SWARM_DDS_FIELD(name) transfer(d, c.name, s.name());
+#define SWARM_DDS_BOUNDED(name, ...) transfer(d, c.name, s.name(), __VA_ARGS__);
+#define SWARM_DDS_TRANSFER(Core, Dds, LIST)        \
+  template <typename D>                            \
+  void transfer(D d, Core& c, swarm_dds::Dds& s) { \
+    LIST(SWARM_DDS_FIELD, SWARM_DDS_BOUNDED)       \
+  }
+SWARM_DDS_TRANSFER(Pose, Pose2, SWARM_POSE_FIELDS)
+SWARM_DDS_TRANSFER(ProximityReading, ProximityReading, SWARM_PROXIMITY_READING_FIELDS)
+SWARM_DDS_TRANSFER(NeighbourReading, NeighbourReading, SWARM_NEIGHBOUR_READING_FIELDS)
+SWARM_DDS_TRANSFER(ReceivedMessage, ReceivedMessage, SWARM_RECEIVED_MESSAGE_FIELDS)
+SWARM_DDS_TRANSFER(CameraBlob, CameraBlob, SWARM_CAMERA_BLOB_FIELDS)
+SWARM_DDS_TRANSFER(Telemetry, ControllerTelemetry, SWARM_TELEMETRY_FIELDS)
+SWARM_DDS_TRANSFER(SensorFrame, SensorFrame, SWARM_SENSOR_FRAME_FIELDS)
+SWARM_DDS_TRANSFER(ActuatorCommand, ActuatorCommand, SWARM_ACTUATOR_COMMAND_FIELDS)
+SWARM_DDS_TRANSFER(CommStats, CommCounts, SWARM_COMM_STATS_FIELDS)
+#undef SWARM_DDS_TRANSFER
+#undef SWARM_DDS_BOUNDED
+#undef SWARM_DDS_FIELD
+
 template <typename D>
 void transfer(D d, CommRobot& c, swarm_dds::CommRobot& s) {
   transfer(d, c.id, s.id());

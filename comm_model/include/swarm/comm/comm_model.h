@@ -59,6 +59,15 @@ struct CommStats {
   std::uint64_t collided = 0;           ///< deliveries lost to the collision model
   std::uint64_t dropped = 0;            ///< deliveries lost to drop_probability
 };
+/// CommStats' fields, for the DDS conversion (swarm/robot/fields.h).
+#define SWARM_COMM_STATS_FIELDS(FIELD, BOUNDED) \
+  FIELD(sent)                                   \
+  FIELD(rejected_oversize)                      \
+  FIELD(delivered)                              \
+  FIELD(occluded)                               \
+  FIELD(collided)                               \
+  FIELD(dropped)
+SWARM_CHECK_FIELD_LIST(CommStats, SWARM_COMM_STATS_FIELDS);
 
 /// Deliveries of one tick: `inbox[k]` holds what robots[k] receives, sorted by sender id.
 struct Deliveries {
