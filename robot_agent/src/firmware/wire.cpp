@@ -8,6 +8,7 @@
 #include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <string_view>
 #include <type_traits>
 
 namespace swarm::wire {
@@ -15,42 +16,63 @@ namespace {
 
 static_assert(std::numeric_limits<double>::is_iec559, "doubles travel as IEEE-754 bits");
 
+// A count or a bounded integer of at most `most` travels as a u8 when `most` < 256, else a u16.
+constexpr bool fits_u8(std::size_t most) { return most < 256; }
+
+// Writer and Reader have the same members, so that one function per struct (`code`, below)
+// serves both: the Writer takes values const and appends them, the Reader fills them in.
 class Writer {
  public:
-  void u8(std::uint8_t v) { out_.push_back(v); }
-  void u16(std::uint16_t v) { le(v); }
-  void u32(std::uint32_t v) { le(v); }
-  void u64(std::uint64_t v) { le(v); }
-  void i32(std::int32_t v) { le(static_cast<std::uint32_t>(v)); }
-  void f64(double v) {
-    std::uint64_t bits = 0;
-    std::memcpy(&bits, &v, sizeof bits);
-    le(bits);
-  }
-  void flag(bool v) { u8(v ? 1 : 0); }
-  // A count of at most `max` as u16 (u8 when max < 256).
-  void count(std::size_t n, std::size_t max, const char* what) {
-    if (n > max) {
-      throw std::length_error(std::string("wire: ") + what + ": " + std::to_string(n) +
-                              " is more than " + std::to_string(max));
-    }
-    if (max < 256) {
-      u8(static_cast<std::uint8_t>(n));
+  template <typename T>
+  void number(const T& v) {
+    if constexpr (std::is_same_v<T, bool>) {
+      le(static_cast<std::uint8_t>(v ? 1 : 0));
+    } else if constexpr (std::is_floating_point_v<T>) {
+      static_assert(sizeof(T) == sizeof(std::uint64_t), "f64 only");
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &v, sizeof bits);
+      le(bits);
     } else {
-      u16(static_cast<std::uint16_t>(n));
+      le(static_cast<std::make_unsigned_t<T>>(v));
     }
   }
-  void str(const std::string& s, std::size_t max, const char* what) {
-    count(s.size(), max, what);
-    out_.insert(out_.end(), s.begin(), s.end());
+  template <typename E>
+  void enumeration(const E& v, E) {
+    le(static_cast<std::uint8_t>(v));
   }
-  void bytes(const std::vector<std::uint8_t>& b, std::size_t max, const char* what) {
-    count(b.size(), max, what);
-    out_.insert(out_.end(), b.begin(), b.end());
+  // An integer of at most `most` (and not negative).
+  template <typename T>
+  void bounded(const T& v, std::size_t most, const char* what) {
+    if (v < 0 || static_cast<std::size_t>(v) > most) {
+      throw std::length_error(std::string("wire: ") + what + ": " + std::to_string(v) +
+                              " is not in [0, " + std::to_string(most) + "]");
+    }
+    put_count(static_cast<std::size_t>(v), most);
+  }
+  // The element count of a sequence or string of at most `most` elements.
+  template <typename S>
+  void size(const S& s, std::size_t most, const char* what) {
+    if (s.size() > most) {
+      throw std::length_error(std::string("wire: ") + what + ": " + std::to_string(s.size()) +
+                              " is more than " + std::to_string(most));
+    }
+    put_count(s.size(), most);
+  }
+  // The elements of a string or byte sequence.
+  template <typename S>
+  void raw(const S& s) {
+    out_.insert(out_.end(), s.begin(), s.end());
   }
   std::vector<std::uint8_t>& out() { return out_; }
 
  private:
+  void put_count(std::size_t n, std::size_t most) {
+    if (fits_u8(most)) {
+      le(static_cast<std::uint8_t>(n));
+    } else {
+      le(static_cast<std::uint16_t>(n));
+    }
+  }
   template <typename T>
   void le(T v) {
     for (std::size_t i = 0; i < sizeof(T); ++i) out_.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
@@ -64,33 +86,50 @@ class Reader {
   Reader(const std::uint8_t* data, std::size_t size) : p_(data), end_(data + size) {}
   bool ok() const { return ok_; }
   bool done() const { return ok_ && p_ == end_; }
-  std::uint8_t u8() { return le<std::uint8_t>(); }
-  std::uint16_t u16() { return le<std::uint16_t>(); }
-  std::uint32_t u32() { return le<std::uint32_t>(); }
-  std::uint64_t u64() { return le<std::uint64_t>(); }
-  std::int32_t i32() { return static_cast<std::int32_t>(le<std::uint32_t>()); }
-  double f64() {
-    const std::uint64_t bits = le<std::uint64_t>();
-    double v = 0;
-    std::memcpy(&v, &bits, sizeof v);
-    return v;
-  }
-  bool flag() {
-    const std::uint8_t v = u8();
-    if (v > 1) ok_ = false;
-    return v == 1;
-  }
-  std::uint8_t enumeration(std::uint8_t max) {
-    const std::uint8_t v = u8();
-    if (v > max) ok_ = false;
-    return v;
-  }
-  std::size_t count(std::size_t max) {
-    const std::size_t n = max < 256 ? u8() : u16();
-    if (n > max) {
-      ok_ = false;
-      return 0;
+  template <typename T>
+  void number(T& v) {
+    if constexpr (std::is_same_v<T, bool>) {
+      const std::uint8_t b = le<std::uint8_t>();
+      if (b > 1) ok_ = false;
+      v = b == 1;
+    } else if constexpr (std::is_floating_point_v<T>) {
+      const std::uint64_t bits = le<std::uint64_t>();
+      std::memcpy(&v, &bits, sizeof v);
+    } else {
+      v = static_cast<T>(le<std::make_unsigned_t<T>>());
     }
+  }
+  template <typename E>
+  void enumeration(E& v, E most) {
+    const std::uint8_t b = le<std::uint8_t>();
+    if (b > static_cast<std::uint8_t>(most)) ok_ = false;
+    v = static_cast<E>(b);
+  }
+  template <typename T>
+  void bounded(T& v, std::size_t most, const char*) {
+    v = static_cast<T>(up_to(most));
+  }
+  template <typename S>
+  void size(S& s, std::size_t most, const char*) {
+    s.resize(count(most));
+  }
+  template <typename S>
+  void raw(S& s) {
+    // size() made sure the payload holds them.
+    if (!s.empty()) std::memcpy(&s[0], p_, s.size());
+    p_ += s.size();
+  }
+
+ private:
+  // A count or bounded integer: 0 (and not ok) past `most`.
+  std::size_t up_to(std::size_t most) {
+    const std::size_t n = fits_u8(most) ? le<std::uint8_t>() : le<std::uint16_t>();
+    if (n <= most) return n;
+    ok_ = false;
+    return 0;
+  }
+  std::size_t count(std::size_t most) {
+    const std::size_t n = up_to(most);
     // Each element takes at least one byte: a count beyond the payload is a lie.
     if (n > static_cast<std::size_t>(end_ - p_)) {
       ok_ = false;
@@ -98,22 +137,6 @@ class Reader {
     }
     return n;
   }
-  std::string str(std::size_t max) {
-    const std::size_t n = count(max);
-    if (!ok_) return {};
-    std::string s(reinterpret_cast<const char*>(p_), n);
-    p_ += n;
-    return s;
-  }
-  std::vector<std::uint8_t> bytes(std::size_t max) {
-    const std::size_t n = count(max);
-    if (!ok_) return {};
-    std::vector<std::uint8_t> b(p_, p_ + n);
-    p_ += n;
-    return b;
-  }
-
- private:
   template <typename T>
   T le() {
     if (!ok_ || static_cast<std::size_t>(end_ - p_) < sizeof(T)) {
@@ -130,237 +153,67 @@ class Reader {
   bool ok_ = true;
 };
 
-void put(Writer& w, const Hello& h) {
-  w.u32(h.robot_id);
-  w.str(h.robot_kind, kMaxKindChars, "hello robot kind");
-  w.str(h.controller, kMaxControllerChars, "hello controller");
-  w.u64(h.params_hash);
-  w.u64(h.firmware_session);
+// One field through `io` (a Writer or a Reader; v const for the Writer). A value travels by its
+// type: an integer as itself (u8 ... u64, i32), a double as f64, a bool as one byte, a Vec2 as
+// two f64, a struct by its own list.
+template <typename IO, typename T>
+void code_field(IO& io, const char*, T& v) {
+  using V = std::remove_const_t<T>;
+  if constexpr (std::is_arithmetic_v<V>) {
+    io.number(v);
+  } else if constexpr (std::is_same_v<V, Vec2>) {
+    io.number(v.x());
+    io.number(v.y());
+  } else {
+    code(io, v);
+  }
 }
-bool get(Reader& r, Hello& h) {
-  h.robot_id = r.u32();
-  h.robot_kind = r.str(kMaxKindChars);
-  h.controller = r.str(kMaxControllerChars);
-  h.params_hash = r.u64();
-  h.firmware_session = r.u64();
-  return r.done();
+// A bounded field: an enumeration as a u8 up to its last value `most`; an integer as a count;
+// a sequence or a string as its count then its elements (with the further bounds).
+template <typename IO, typename T, typename Most, typename... Rest>
+void code_field(IO& io, const char* what, T& v, Most most, Rest... rest) {
+  using V = std::remove_const_t<T>;
+  if constexpr (std::is_enum_v<V>) {
+    io.enumeration(v, most);
+  } else if constexpr (std::is_integral_v<V>) {
+    io.bounded(v, static_cast<std::size_t>(most), what);
+  } else {
+    io.size(v, static_cast<std::size_t>(most), what);
+    if constexpr (sizeof(typename V::value_type) == 1) {
+      io.raw(v);
+    } else {
+      for (auto& element : v) code_field(io, what, element, rest...);
+    }
+  }
 }
 
-void put(Writer& w, const RobotSpec& s) {
-  w.u8(static_cast<std::uint8_t>(s.kind));
-  w.f64(s.radius_m);
-  w.f64(s.height_m);
-  w.f64(s.wheel_base_m);
-  w.f64(s.max_speed_mps);
-  w.f64(s.mass_kg);
-  w.u16(static_cast<std::uint16_t>(s.proximity_count));
-  w.f64(s.proximity_range_m);
-  w.f64(s.rab_range_m);
-  w.f64(s.message_range_m);
-  w.u16(static_cast<std::uint16_t>(s.payload_bytes));
-  w.f64(s.camera_range_m);
-  w.flag(s.has_gripper);
-  w.f64(s.wheel_noise_sigma);
-}
-void get(Reader& r, RobotSpec& s) {
-  s.kind = static_cast<RobotKind>(r.enumeration(static_cast<std::uint8_t>(RobotKind::kEpuck)));
-  s.radius_m = r.f64();
-  s.height_m = r.f64();
-  s.wheel_base_m = r.f64();
-  s.max_speed_mps = r.f64();
-  s.mass_kg = r.f64();
-  s.proximity_count = r.u16();
-  s.proximity_range_m = r.f64();
-  s.rab_range_m = r.f64();
-  s.message_range_m = r.f64();
-  s.payload_bytes = r.u16();
-  s.camera_range_m = r.f64();
-  s.has_gripper = r.flag();
-  s.wheel_noise_sigma = r.f64();
-}
-
-void put(Writer& w, const Config& c) {
-  if (c.spec.proximity_count < 0 || c.spec.proximity_count > 0xFFFF || c.spec.payload_bytes < 0 ||
-      c.spec.payload_bytes > 0xFFFF) {
-    throw std::length_error("wire: config robot spec counts out of range");
+// code(io, s): the struct s through io, field by field in the order of its list. A field called
+// `tick` (a frame's, a command's) is not in the payload: it travels in the header.
+#define SWARM_WIRE_FIELD(name) \
+  if constexpr (std::string_view(#name) != "tick") code_field(io, #name, s.name);
+#define SWARM_WIRE_BOUNDED(name, ...) code_field(io, #name, s.name, __VA_ARGS__);
+#define SWARM_WIRE_CODE(Type, LIST)                                                     \
+  template <typename IO, typename S>                                                    \
+  std::enable_if_t<std::is_same_v<std::remove_const_t<S>, Type>> code(IO& io, S& s) { \
+    LIST(SWARM_WIRE_FIELD, SWARM_WIRE_BOUNDED)                                          \
   }
-  w.u64(c.firmware_session);
-  w.u32(c.robot_id);
-  w.str(c.controller, kMaxControllerChars, "config controller");
-  w.str(c.params_json, kMaxParamsChars, "config parameters");
-  w.u64(c.params_hash);
-  w.u64(c.run_seed);
-  w.f64(c.dt_s);
-  w.flag(c.realtime);
-  w.f64(c.clock_speed);
-  put(w, c.spec);
-  w.f64(c.true_nest.x());
-  w.f64(c.true_nest.y());
-  w.count(c.true_sources.size(), kMaxSources, "config sources");
-  for (const Vec2& s : c.true_sources) {
-    w.f64(s.x());
-    w.f64(s.y());
-  }
-}
-bool get(Reader& r, Config& c) {
-  c.firmware_session = r.u64();
-  c.robot_id = r.u32();
-  c.controller = r.str(kMaxControllerChars);
-  c.params_json = r.str(kMaxParamsChars);
-  c.params_hash = r.u64();
-  c.run_seed = r.u64();
-  c.dt_s = r.f64();
-  c.realtime = r.flag();
-  c.clock_speed = r.f64();
-  get(r, c.spec);
-  const double nx = r.f64(), ny = r.f64();
-  c.true_nest = Vec2(nx, ny);
-  const std::size_t n = r.count(kMaxSources);
-  c.true_sources.clear();
-  for (std::size_t i = 0; i < n && r.ok(); ++i) {
-    const double x = r.f64(), y = r.f64();
-    c.true_sources.emplace_back(x, y);
-  }
-  return r.done();
-}
-
-void put(Writer& w, const Ready& m) {
-  w.u64(m.firmware_session);
-  w.u64(m.params_hash);
-}
-bool get(Reader& r, Ready& m) {
-  m.firmware_session = r.u64();
-  m.params_hash = r.u64();
-  return r.done();
-}
-
-void put(Writer& w, const SensorFrame& f) {
-  w.u32(f.robot_id);
-  w.u8(static_cast<std::uint8_t>(f.ground));
-  w.count(f.proximity.size(), kMaxProximity, "frame proximity readings");
-  for (const auto& p : f.proximity) {
-    w.f64(p.angle_rad);
-    w.flag(p.detected);
-    w.f64(p.distance_m);
-  }
-  w.count(f.neighbours.size(), kMaxNeighbours, "frame neighbours");
-  for (const auto& n : f.neighbours) {
-    w.u32(n.id);
-    w.f64(n.range_m);
-    w.f64(n.bearing_rad);
-  }
-  w.count(f.messages.size(), kMaxMessages, "frame messages");
-  for (const auto& m : f.messages) {
-    w.u32(m.sender);
-    w.f64(m.range_m);
-    w.f64(m.bearing_rad);
-    w.bytes(m.payload, kMaxPayload, "frame message payload");
-  }
-  w.count(f.blobs.size(), kMaxBlobs, "frame camera blobs");
-  for (const auto& b : f.blobs) {
-    w.f64(b.range_m);
-    w.f64(b.bearing_rad);
-  }
-  w.flag(f.gripper_holding);
-  w.f64(f.odometry_left_m);
-  w.f64(f.odometry_right_m);
-  w.flag(f.has_true_pose);
-  w.f64(f.true_pose.x_m);
-  w.f64(f.true_pose.y_m);
-  w.f64(f.true_pose.theta_rad);
-}
-bool get(Reader& r, SensorFrame& f) {
-  f.robot_id = r.u32();
-  f.ground = static_cast<GroundColour>(r.enumeration(static_cast<std::uint8_t>(GroundColour::kBlack)));
-  f.proximity.resize(r.count(kMaxProximity));
-  for (auto& p : f.proximity) {
-    p.angle_rad = r.f64();
-    p.detected = r.flag();
-    p.distance_m = r.f64();
-  }
-  f.neighbours.resize(r.count(kMaxNeighbours));
-  for (auto& n : f.neighbours) {
-    n.id = r.u32();
-    n.range_m = r.f64();
-    n.bearing_rad = r.f64();
-  }
-  f.messages.resize(r.count(kMaxMessages));
-  for (auto& m : f.messages) {
-    m.sender = r.u32();
-    m.range_m = r.f64();
-    m.bearing_rad = r.f64();
-    m.payload = r.bytes(kMaxPayload);
-  }
-  f.blobs.resize(r.count(kMaxBlobs));
-  for (auto& b : f.blobs) {
-    b.range_m = r.f64();
-    b.bearing_rad = r.f64();
-  }
-  f.gripper_holding = r.flag();
-  f.odometry_left_m = r.f64();
-  f.odometry_right_m = r.f64();
-  f.has_true_pose = r.flag();
-  f.true_pose.x_m = r.f64();
-  f.true_pose.y_m = r.f64();
-  f.true_pose.theta_rad = r.f64();
-  return r.done();
-}
-
-void put(Writer& w, const Command& m) {
-  const ActuatorCommand& c = m.command;
-  w.u32(c.robot_id);
-  w.f64(c.left_mps);
-  w.f64(c.right_mps);
-  w.u8(static_cast<std::uint8_t>(c.gripper));
-  w.flag(c.broadcast);
-  w.bytes(c.message, kMaxPayload, "command message");
-  const Telemetry& t = m.telemetry;
-  w.u16(t.state);
-  w.flag(t.has_odometry);
-  w.f64(t.odometry_pose.x_m);
-  w.f64(t.odometry_pose.y_m);
-  w.f64(t.odometry_pose.theta_rad);
-  w.count(t.numbers.size(), kMaxTelemetryNumbers, "telemetry numbers");
-  for (double v : t.numbers) w.f64(v);
-  w.count(t.lists.size(), kMaxTelemetryLists, "telemetry lists");
-  for (const auto& list : t.lists) {
-    w.count(list.size(), kMaxTelemetryListLength, "telemetry list");
-    for (std::int32_t v : list) w.i32(v);
-  }
-}
-bool get(Reader& r, Command& m) {
-  ActuatorCommand& c = m.command;
-  c.robot_id = r.u32();
-  c.left_mps = r.f64();
-  c.right_mps = r.f64();
-  c.gripper = static_cast<GripperAction>(r.enumeration(static_cast<std::uint8_t>(GripperAction::kDrop)));
-  c.broadcast = r.flag();
-  c.message = r.bytes(kMaxPayload);
-  Telemetry& t = m.telemetry;
-  t.state = r.u16();
-  t.has_odometry = r.flag();
-  t.odometry_pose.x_m = r.f64();
-  t.odometry_pose.y_m = r.f64();
-  t.odometry_pose.theta_rad = r.f64();
-  t.numbers.resize(r.count(kMaxTelemetryNumbers));
-  for (double& v : t.numbers) v = r.f64();
-  t.lists.resize(r.count(kMaxTelemetryLists));
-  for (auto& list : t.lists) {
-    list.resize(r.count(kMaxTelemetryListLength));
-    for (std::int32_t& v : list) v = r.i32();
-  }
-  return r.done();
-}
-
-void put(Writer& w, const Bye& b) {
-  w.u8(static_cast<std::uint8_t>(b.code));
-  w.str(b.reason.substr(0, kMaxReasonChars), kMaxReasonChars, "bye reason");
-}
-bool get(Reader& r, Bye& b) {
-  b.code = static_cast<ByeReason>(r.enumeration(static_cast<std::uint8_t>(ByeReason::kShutdown)));
-  b.reason = r.str(kMaxReasonChars);
-  return r.done();
-}
+SWARM_WIRE_CODE(Pose, SWARM_POSE_FIELDS)
+SWARM_WIRE_CODE(ProximityReading, SWARM_PROXIMITY_READING_FIELDS)
+SWARM_WIRE_CODE(NeighbourReading, SWARM_NEIGHBOUR_READING_FIELDS)
+SWARM_WIRE_CODE(ReceivedMessage, SWARM_RECEIVED_MESSAGE_FIELDS)
+SWARM_WIRE_CODE(CameraBlob, SWARM_CAMERA_BLOB_FIELDS)
+SWARM_WIRE_CODE(SensorFrame, SWARM_SENSOR_FRAME_FIELDS)
+SWARM_WIRE_CODE(ActuatorCommand, SWARM_ACTUATOR_COMMAND_FIELDS)
+SWARM_WIRE_CODE(Telemetry, SWARM_TELEMETRY_FIELDS)
+SWARM_WIRE_CODE(RobotSpec, SWARM_ROBOT_SPEC_FIELDS)
+SWARM_WIRE_CODE(Hello, SWARM_WIRE_HELLO_FIELDS)
+SWARM_WIRE_CODE(Config, SWARM_WIRE_CONFIG_FIELDS)
+SWARM_WIRE_CODE(Ready, SWARM_WIRE_READY_FIELDS)
+SWARM_WIRE_CODE(Command, SWARM_WIRE_COMMAND_FIELDS)
+SWARM_WIRE_CODE(Bye, SWARM_WIRE_BYE_FIELDS)
+#undef SWARM_WIRE_CODE
+#undef SWARM_WIRE_BOUNDED
+#undef SWARM_WIRE_FIELD
 
 std::uint32_t read_u32(const std::uint8_t* p) {
   return static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
@@ -375,7 +228,8 @@ std::optional<Message> body_of(std::uint64_t sequence, std::uint64_t tick, const
                                std::size_t n) {
   Reader r(p, n);
   T body;
-  if (!get(r, body)) return std::nullopt;
+  code(r, body);
+  if (!r.done()) return std::nullopt;
   if constexpr (std::is_same_v<T, SensorFrame>) body.tick = tick;
   if constexpr (std::is_same_v<T, Command>) body.command.tick = tick;
   Message m;
@@ -462,9 +316,15 @@ std::uint32_t crc32(const std::uint8_t* data, std::size_t size) {
 }
 
 std::vector<std::uint8_t> encode(const Message& message) {
+  if (const Bye* bye = std::get_if<Bye>(&message.body); bye && bye->reason.size() > kMaxReasonChars) {
+    // A link can always end: a long reason is cut to its bound, not refused.
+    Message cut = message;
+    std::get<Bye>(cut.body).reason.resize(kMaxReasonChars);
+    return encode(cut);
+  }
   Writer w;
-  for (std::size_t i = 0; i < kHeaderBytes; ++i) w.u8(0);
-  std::visit([&](const auto& body) { put(w, body); }, message.body);
+  w.out().resize(kHeaderBytes);
+  std::visit([&](const auto& body) { code(w, body); }, message.body);
   std::vector<std::uint8_t>& out = w.out();
   const std::size_t payload = out.size() - kHeaderBytes;
   if (payload > kMaxPayloadBytes) {
@@ -472,13 +332,13 @@ std::vector<std::uint8_t> encode(const Message& message) {
                             std::to_string(kMaxPayloadBytes));
   }
   Writer h;
-  h.u8(kMagic0);
-  h.u8(kMagic1);
-  h.u8(kVersion);
-  h.u8(static_cast<std::uint8_t>(message.type()));
-  h.u32(static_cast<std::uint32_t>(payload));
-  h.u64(message.sequence);
-  h.u64(message.tick);
+  h.number(kMagic0);
+  h.number(kMagic1);
+  h.number(kVersion);
+  h.number(static_cast<std::uint8_t>(message.type()));
+  h.number(static_cast<std::uint32_t>(payload));
+  h.number(message.sequence);
+  h.number(message.tick);
   std::memcpy(out.data(), h.out().data(), kHeaderBytes);
   const std::uint32_t crc = crc32(out.data(), out.size());
   for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));

@@ -2,7 +2,9 @@
 // The wire protocol between a robot's firmware and its gateway (docs/firmware.md, byte by
 // byte): framed, versioned, sequenced, CRC-32-checked messages over a serial line or UDP.
 // Frames and commands carry the same fields as the DDS SensorFrame and ActuatorCommand, with
-// the same bounds. Plain C++ (no DDS): the firmware build links it.
+// the same bounds: every payload is the fields of its struct's list (swarm/robot/fields.h) in
+// list order, the lists of the frame and the command beside those structs, the others below.
+// Plain C++ (no DDS): the firmware build links it.
 
 #include <array>
 #include <cstddef>
@@ -64,6 +66,15 @@ struct Hello {
   std::uint64_t params_hash = 0;       ///< params_hash() of the parameters it expects, or 0
   std::uint64_t firmware_session = 0;  ///< random per firmware start
 };
+/// Hello's fields, in wire order (swarm/robot/fields.h): a new field of Hello is its member
+/// above and one line here.
+#define SWARM_WIRE_HELLO_FIELDS(FIELD, BOUNDED) \
+  FIELD(robot_id)                               \
+  BOUNDED(robot_kind, kMaxKindChars)            \
+  BOUNDED(controller, kMaxControllerChars)      \
+  FIELD(params_hash)                            \
+  FIELD(firmware_session)
+SWARM_CHECK_FIELD_LIST(Hello, SWARM_WIRE_HELLO_FIELDS);
 
 /// Gateway -> firmware: everything the controller is started with (no scenario file needed).
 struct Config {
@@ -80,18 +91,43 @@ struct Config {
   Vec2 true_nest{0.0, 0.0};            ///< oracle: nest centre, world frame, m
   std::vector<Vec2> true_sources;      ///< oracle: source centres, world frame, m
 };
+/// Config's fields, in wire order (a Vec2 travels as x, y).
+#define SWARM_WIRE_CONFIG_FIELDS(FIELD, BOUNDED) \
+  FIELD(firmware_session)                        \
+  FIELD(robot_id)                                \
+  BOUNDED(controller, kMaxControllerChars)       \
+  BOUNDED(params_json, kMaxParamsChars)          \
+  FIELD(params_hash)                             \
+  FIELD(run_seed)                                \
+  FIELD(dt_s)                                    \
+  FIELD(realtime)                                \
+  FIELD(clock_speed)                             \
+  FIELD(spec)                                    \
+  FIELD(true_nest)                               \
+  BOUNDED(true_sources, kMaxSources)
+SWARM_CHECK_FIELD_LIST(Config, SWARM_WIRE_CONFIG_FIELDS);
 
 /// Firmware -> gateway: the configuration of `firmware_session` runs.
 struct Ready {
   std::uint64_t firmware_session = 0;  ///< this firmware's session
   std::uint64_t params_hash = 0;       ///< hash of the parameters it runs with
 };
+/// Ready's fields, in wire order.
+#define SWARM_WIRE_READY_FIELDS(FIELD, BOUNDED) \
+  FIELD(firmware_session)                       \
+  FIELD(params_hash)
+SWARM_CHECK_FIELD_LIST(Ready, SWARM_WIRE_READY_FIELDS);
 
 /// Firmware -> gateway: a command with the controller's telemetry after that step.
 struct Command {
   ActuatorCommand command;  ///< robot id, tick, wheels, gripper, message
   Telemetry telemetry;      ///< shaped by the controller's declaration
 };
+/// Command's fields, in wire order: the command's list, then the telemetry's.
+#define SWARM_WIRE_COMMAND_FIELDS(FIELD, BOUNDED) \
+  FIELD(command)                                  \
+  FIELD(telemetry)
+SWARM_CHECK_FIELD_LIST(Command, SWARM_WIRE_COMMAND_FIELDS);
 
 /// Why a link ends.
 enum class ByeReason : std::uint8_t {
@@ -103,8 +139,13 @@ enum class ByeReason : std::uint8_t {
 /// Either way: the link ends, with why.
 struct Bye {
   ByeReason code = ByeReason::kShutdown;  ///< why
-  std::string reason;                     ///< human-readable, <= kMaxReasonChars
+  std::string reason;                     ///< human-readable; cut to kMaxReasonChars on the wire
 };
+/// Bye's fields, in wire order.
+#define SWARM_WIRE_BYE_FIELDS(FIELD, BOUNDED) \
+  BOUNDED(code, ByeReason::kShutdown)         \
+  BOUNDED(reason, kMaxReasonChars)
+SWARM_CHECK_FIELD_LIST(Bye, SWARM_WIRE_BYE_FIELDS);
 
 /// One message: header fields and body.
 struct Message {
