@@ -118,18 +118,7 @@ Vec2 NssForagingController::blobs_mean(const SensorFrame& frame) const {
 
 void NssForagingController::sort_messages(const SensorFrame& frame) {
   // Every field but the messages is the frame's; source answers are sorted (header comment, 1).
-  sorted_.robot_id = frame.robot_id;
-  sorted_.tick = frame.tick;
-  sorted_.ground = frame.ground;
-  sorted_.proximity = frame.proximity;
-  sorted_.neighbours = frame.neighbours;
-  sorted_.blobs = frame.blobs;
-  sorted_.gripper_holding = frame.gripper_holding;
-  sorted_.odometry_left_m = frame.odometry_left_m;
-  sorted_.odometry_right_m = frame.odometry_right_m;
-  sorted_.has_true_pose = frame.has_true_pose;
-  sorted_.true_pose = frame.true_pose;
-  sorted_.messages.clear();
+  copy_all_but_messages(frame, sorted_);
   inhibited_ = false;
   if (force_ == Force::kCommittedPerfect) return;  // the oracle; no messages are read
 

@@ -300,22 +300,13 @@ ActuatorCommand NssNamingController::step(const SensorFrame& frame) {
   const bool oracle = force_ == Force::kCommitted;
   // The frame the social odometry core sees: no messages while blind (or forced), source
   // answers sorted for recruitment and cross-inhibition, grey hidden while blind.
-  sorted_.robot_id = frame.robot_id;
-  sorted_.tick = frame.tick;
-  sorted_.ground = frame.ground;
+  copy_all_but_messages(frame, sorted_);
   if (blind && frame.ground == GroundColour::kGrey) sorted_.ground = GroundColour::kWhite;
   if (force_ == Force::kExploring && frame.ground == GroundColour::kGrey) {
     sorted_.ground = GroundColour::kWhite;  // never remembers a source
   }
-  sorted_.proximity = frame.proximity;
-  sorted_.neighbours = frame.neighbours;
   sorted_.blobs.clear();
   sorted_.gripper_holding = false;
-  sorted_.odometry_left_m = frame.odometry_left_m;
-  sorted_.odometry_right_m = frame.odometry_right_m;
-  sorted_.has_true_pose = frame.has_true_pose;
-  sorted_.true_pose = frame.true_pose;
-  sorted_.messages.clear();
   if (!started_) {
     started_ = true;
     if (nest_known_at_start_ && frame.has_true_pose && !oracle) {
