@@ -56,6 +56,9 @@ swarm_add_link_check(robot_firmware "robot_firmware: links neither Fast DDS, Box
   "(fastrtps|fastcdr|fastdds|box2d|yaml)"
   "(eprosima::|(^|[^A-Za-z0-9_])b2[A-Z_]|YAML::)")
 
+# The field lists: one frame through the DDS conversion, the wire codec and the controllers' copy.
+target_link_libraries(test_field_lists PRIVATE swarm::idl swarm::firmware)
+
 # Firmware in the loop: the distributed processes, robot_gateway and robot_firmware (domains 52-57).
 add_dependencies(test_firmware_in_the_loop swarm world_server comm_bridge robot_agent robot_gateway
   robot_firmware)
