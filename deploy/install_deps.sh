@@ -10,7 +10,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libboost-dev libzstd-dev
   g++-arm-linux-gnueabihf g++-aarch64-linux-gnu qemu-user file
   python3 python3-numpy python3-matplotlib python3-yaml
-  iproute2 procps openssl
+  iproute2 procps openssl libssl-dev
   libcpp-httplib-dev chromium nodejs
   slurm-wlm munge parallel
 )

@@ -22,12 +22,20 @@ target_include_directories(swarm_idl_generated SYSTEM PUBLIC ${gen_dir})
 target_link_libraries(swarm_idl_generated PUBLIC fastrtps fastcdr)
 set_target_properties(swarm_idl_generated PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# The DDS Security credential check (swarm/idl/security_check.h): OpenSSL only, so that
+# `swarm launch` can check credentials without a participant.
+find_package(OpenSSL REQUIRED)
+add_library(swarm_security_check STATIC src/security_check.cpp)
+target_include_directories(swarm_security_check PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(swarm_security_check PUBLIC OpenSSL::Crypto PRIVATE swarm_warnings)
+set_target_properties(swarm_security_check PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
 add_library(swarm_idl src/convert.cpp src/participant.cpp src/kept_segments.cpp
   src/dead_owner_lock.cpp)
 add_library(swarm::idl ALIAS swarm_idl)
 target_include_directories(swarm_idl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(swarm_idl
-  PUBLIC swarm_idl_generated swarm::run_layer spdlog::spdlog
+  PUBLIC swarm_idl_generated swarm::run_layer spdlog::spdlog swarm_security_check
   PRIVATE swarm_warnings)
 # Compiled into every executable that links swarm::idl (see the files for why).
 target_sources(swarm_idl INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src/fastdds_thread_id.cpp

@@ -15,6 +15,8 @@ add_executable(swarm swarm_main.cpp experiment.cpp sweep.cpp launch.cpp export.c
 add_dependencies(swarm world_server comm_bridge robot_agent)
 target_link_libraries(swarm PRIVATE swarm::world_server swarm::launch_hosts swarm_shell_words
   CLI11::CLI11 yaml-cpp swarm_warnings)
+# launch --security checks every process's credentials before it starts one (OpenSSL only).
+target_link_libraries(swarm PRIVATE swarm_security_check)
 # `swarm view` (tools/view): the web viewer of recordings and live runs.
 add_subdirectory(view)
 target_link_libraries(swarm PRIVATE swarm::view)

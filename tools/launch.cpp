@@ -13,8 +13,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <map>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -22,7 +24,7 @@
 #include "host_plan.h"
 #include "swarm/idl/join_timeout.h"
 #include "swarm/idl/participant_ids.h"
-#include "swarm/idl/security_files.h"
+#include "swarm/idl/security_check.h"
 #include "swarm/run/run_recorder.h"
 #include "swarm/scenario/scenario.h"
 
@@ -83,6 +85,21 @@ void show_progress(const nlohmann::json& s, bool tty, Clock::time_point start) {
   } else {
     std::fprintf(stderr, "%s\n", line);
   }
+}
+
+// Why the launch's process `name` failed: the last error in its log (logs/NAME.log; the
+// firmware's own output, logs/NAME.out, has no level), or where to look.
+std::string failure_reason(const std::string& logs, const std::string& name) {
+  std::ifstream in(logs + name + ".log");
+  const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string mark = "] [error] ";
+  const std::size_t at = log.rfind(mark);
+  if (at == std::string::npos) return "see " + logs + name + ".log and .out";
+  std::string why = log.substr(at + mark.size());
+  while (!why.empty() && (why.back() == '\n' || why.back() == ' ')) why.pop_back();
+  constexpr std::size_t kMostChars = 4000;
+  if (why.size() > kMostChars) why = why.substr(0, kMostChars) + " ...";
+  return why;
 }
 
 // --firmware K=COMMAND values: robot -> COMMAND split on white space; throws saying what is wrong.
@@ -211,15 +228,20 @@ std::optional<int> LaunchCommand::run() {
   // Every process's credentials, before any is started (with --hosts they are on the hosts).
   if (!security_.empty() && hosts_.empty()) {
     std::string problems;
+    std::set<std::string> said;  // a shared file (ca.pem, governance.p7s) is named once
     for (int k = -2; k < sc.robots.count; ++k) {
-      problems += idl::security_problems(security_, k == -2   ? "world"
-                                                    : k == -1 ? "bridge"
-                                                              : "agent_" + std::to_string(k));
+      std::istringstream lines(idl::security_problems(security_, k == -2   ? "world"
+                                                                 : k == -1 ? "bridge"
+                                                                           : "agent_" + std::to_string(k)));
+      for (std::string line; std::getline(lines, line);) {
+        if (said.insert(line).second) problems += line + "\n";
+      }
     }
     if (!problems.empty()) {
       std::fprintf(stderr,
-                   "launch: --security %s lacks credentials (deploy/make_security.sh %s %d):\n%s",
-                   security_.c_str(), security_.c_str(), sc.robots.count, problems.c_str());
+                   "launch: --security %s: credentials missing or refused (deploy/make_security.sh "
+                   "NEW_DIR %d makes a new set):\n%s",
+                   security_.c_str(), sc.robots.count, problems.c_str());
       return 2;
     }
   }
@@ -337,9 +359,12 @@ std::optional<int> LaunchCommand::run() {
   };
   start_agents(0);
 
-  // Wait for the world server, showing progress; forward an interrupt to it.
+  // Wait for the world server, showing progress; forward an interrupt to it. A process of the
+  // run that fails before the run has started is one the world would wait for until
+  // --join-timeout: the launch stops the run at once, saying why (`stopped_by`).
   const bool tty = isatty(2);
-  bool world_running = true, forwarded = false;
+  bool world_running = true, forwarded = false, run_started = false;
+  std::string stopped_by;
   auto last_progress = Clock::now();
   while (world_running) {
     const pid_t pid = reap(WNOHANG);
@@ -357,6 +382,16 @@ std::optional<int> LaunchCommand::run() {
             (name.rfind("robot_agent_", 0) == 0 || name.rfind("robot_gateway_", 0) == 0)) {
           refused.push_back(name);
         }
+        if (!run_started) {
+          const nlohmann::json status = read_status(fs::path(out) / "status.json");
+          run_started = status.is_object() && status.value("phase", "waiting") != "waiting";
+        }
+        if (!run_started && stopped_by.empty() && !g_interrupted) {
+          stopped_by = name;
+          std::fprintf(stderr, "launch: %s failed before the run started: %s\nlaunch: stopping the run\n",
+                       name.c_str(), failure_reason(logs, name).c_str());
+          g_interrupted = 1;
+        }
       }
       continue;
     }
@@ -372,6 +407,7 @@ std::optional<int> LaunchCommand::run() {
     if (starting || report) {
       const nlohmann::json status = read_status(fs::path(out) / "status.json");
       if (starting && status.is_object()) start_agents(status.value("robots_joined", 0));
+      if (status.is_object() && status.value("phase", "waiting") != "waiting") run_started = true;
       if (report) {
         show_progress(status, tty, start);
         last_progress = Clock::now();
@@ -432,6 +468,11 @@ std::optional<int> LaunchCommand::run() {
                  "drives those robots; see %s): the run is not this launch's own\n",
                  names.c_str(), domain, logs.c_str());
     return kAgentRefused;
+  }
+  if (!stopped_by.empty()) {
+    std::fprintf(stderr, "launch: stopped: %s failed before the run started (see %s%s.log)\n",
+                 stopped_by.c_str(), logs.c_str(), stopped_by.c_str());
+    return 1;
   }
   std::ifstream summary_file(fs::path(out) / "summary.json");
   if (world_rc == 0 && summary_file) {

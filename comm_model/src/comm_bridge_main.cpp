@@ -151,6 +151,7 @@ class Bridge : public dds::DataReaderListener {
   // take mutex_).
   bool connect() {
     node_.reset();
+    idl::check_security_credentials(client(options_));  // before waiting for the world
     if (!idl::wait_for_discovery_server(options_, "comm bridge", [this] {
           return g_stop.load() || give_up_.due(Clock::now());
         })) {

@@ -1,6 +1,7 @@
 #include "swarm/idl/participant.h"
 
 #include "swarm/idl/kept_segments.h"
+#include "swarm/idl/security_check.h"
 #include "swarm/idl/security_files.h"
 
 #include <spdlog/sinks/basic_file_sink.h>
@@ -208,6 +209,16 @@ void LoggingParticipantListener::on_requested_incompatible_qos(
                name_, reader->get_topicdescription()->get_name(), status.last_policy_id);
 }
 
+void check_security_credentials(const DdsOptions& options) {
+  if (!options.secured()) return;
+  const std::string problems = security_problems(options.security_dir, options.security_identity);
+  if (!problems.empty()) {
+    throw std::runtime_error("the DDS Security credentials of " + options.security_identity +
+                             " in " + options.security_dir +
+                             " are refused (deploy/make_security.sh makes new ones):\n" + problems);
+  }
+}
+
 DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
                  dds::DomainParticipantListener* listener)
     : shared_memory_(options.local()),
@@ -215,11 +226,7 @@ DdsNode::DdsNode(const DdsOptions& options, const std::string& name,
   dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
   qos.name(name);
   if (options.secured()) {
-    const std::string problems = security_problems(options.security_dir, options.security_identity);
-    if (!problems.empty()) {
-      throw std::runtime_error("DDS Security credentials of " + options.security_identity + " in " +
-                               options.security_dir + " (deploy/make_security.sh):\n" + problems);
-    }
+    check_security_credentials(options);
     add_security_properties(qos, security_files(options.security_dir, options.security_identity));
   }
   auto& wire = qos.wire_protocol();

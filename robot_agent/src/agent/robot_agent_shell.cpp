@@ -83,6 +83,7 @@ class Agent : public AgentLink {
   // threads, which take mutex_.
   bool connect() {
     node_.reset();
+    idl::check_security_credentials(client_options(dds_options_));  // before waiting for the world
     if (!idl::wait_for_discovery_server(dds_options_, "robot " + std::to_string(id_), [this] {
           return g_stop.load() || give_up_.due(Clock::now());
         })) {

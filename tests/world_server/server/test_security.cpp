@@ -1,7 +1,7 @@
 // DDS Security (deploy/make_security.sh, --security DIR): a secured run is the same run, and
 // participants without valid credentials, or with another robot's, get nothing through. Each
 // test makes its own credentials in its temporary directory (keys are never committed) and runs
-// on a DDS domain of its own (49, 50), loopback only.
+// on a DDS domain of its own (49, 50, 25), loopback only.
 #include <signal.h>
 
 #include <catch2/catch.hpp>
@@ -24,7 +24,125 @@ std::string make_credentials(const Processes& p, const std::string& name, int n)
   return dir;
 }
 
+// A copy of the credentials in `good` named `name`, to spoil.
+std::string copy_credentials(const Processes& p, const std::string& good, const std::string& name) {
+  const fs::path dir = p.dir() / name;
+  fs::copy(good, dir);
+  return dir.string();
+}
+
+// Runs `command` through the shell; its exit code.
+int shell(const std::string& command) {
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Credentials that Fast DDS refuses, in `creds` (of 3 agents, agent 1's files spoiled), are
+// refused by `swarm launch` before it starts anything, and by a process itself before it
+// waits for the world, each naming `file` and saying `why`. A launch or an agent that waited
+// instead would wait out --join-timeout or --give-up-after, past the test's timeout.
+void check_refused(Processes& p, const std::string& creds, const std::string& file,
+                   const std::string& why) {
+  const std::string sc = p.write("three.yaml", small_scenario(3, 5.0));
+  const std::string err = (p.dir() / (fs::path(creds).filename().string() + ".err")).string();
+  const fs::path out = p.dir() / ("launched-" + fs::path(creds).filename().string());
+  const int rc = shell(bin("swarm") + " launch " + sc + " --security " + creds + " --domain " +
+                       p.domain() + " --join-timeout 3000 --out " + out.string() + " 2>" + err);
+  const std::string said = slurp(err);
+  INFO(said);
+  CHECK(rc == 2);
+  CHECK(said.find(fs::path(creds) / file) != std::string::npos);
+  CHECK(said.find(file + ": " + why) != std::string::npos);
+  CHECK_FALSE(fs::exists(out / "logs"));  // nothing was started
+  // The agent itself (no world is running: it must not wait for one first).
+  const pid_t agent = p.start_agent(1, {"--security", creds, "--give-up-after", "3000"});
+  CHECK(p.wait(agent, 3000) == 1);
+  const std::string log = slurp(p.dir() / "agent1-1.log");
+  INFO(log);
+  CHECK(log.find("credentials of agent_1") != std::string::npos);
+  CHECK(log.find(file + ": " + why) != std::string::npos);
+}
+
 }  // namespace
+
+TEST_CASE("expired permissions are refused before DDS starts, naming the file and the date",
+          "[distributed][security]") {
+  Processes p(25);
+  const std::string creds =
+      copy_credentials(p, make_credentials(p, "credentials", 3), "expired_permissions");
+  // Agent 1's permissions, valid until 2020, signed by the run's CA.
+  const fs::path xml = fs::path(creds) / "permissions_agent_1.xml";
+  REQUIRE(shell("sed -i 's|<not_after>[^<]*</not_after>|<not_after>2020-01-01T00:00:00</not_after>|' " +
+                xml.string()) == 0);
+  REQUIRE(shell("openssl smime -sign -in " + xml.string() + " -text -out " + creds +
+                "/permissions_agent_1.p7s -signer " + creds + "/ca.pem -inkey " + creds +
+                "/ca.key") == 0);
+  check_refused(p, creds, "permissions_agent_1.p7s",
+                "the grant agent_1 (CN=swarmsim agent_1) expired on 2020-01-01T00:00:00 UTC");
+}
+
+TEST_CASE("an expired certificate is refused before DDS starts, naming the file and the date",
+          "[distributed][security]") {
+  Processes p(25);
+  const std::string creds =
+      copy_credentials(p, make_credentials(p, "credentials", 3), "expired_certificate");
+  // Agent 1's certificate re-issued by the run's CA, with its end a day before its start.
+  REQUIRE(shell("cd " + creds + " && openssl req -new -key agent_1.key -subj '/CN=swarmsim agent_1' " +
+                "-out agent_1.csr && openssl x509 -req -in agent_1.csr -CA ca.pem -CAkey ca.key " +
+                "-CAcreateserial -days -1 -out agent_1.pem 2>/dev/null") == 0);
+  check_refused(p, creds, "agent_1.pem", "the certificate expired on");
+}
+
+TEST_CASE("a certificate of another CA is refused before DDS starts, naming the file",
+          "[distributed][security]") {
+  Processes p(25);
+  const std::string creds =
+      copy_credentials(p, make_credentials(p, "credentials", 3), "foreign_certificate");
+  const std::string foreign = make_credentials(p, "foreign", 3);
+  for (const char* f : {"agent_1.pem", "agent_1.key"}) {
+    fs::copy(fs::path(foreign) / f, fs::path(creds) / f, fs::copy_options::overwrite_existing);
+  }
+  check_refused(p, creds, "agent_1.pem", "not issued by the CA of ca.pem");
+}
+
+TEST_CASE("a governance file altered after signing is refused before DDS starts, naming it",
+          "[distributed][security]") {
+  Processes p(25);
+  const std::string creds =
+      copy_credentials(p, make_credentials(p, "credentials", 3), "altered_governance");
+  // Let unauthenticated participants in, keeping the signature.
+  REQUIRE(shell("sed -i 's|allow_unauthenticated_participants>false|"
+                "allow_unauthenticated_participants>true|' " + creds + "/governance.p7s") == 0);
+  REQUIRE(slurp(fs::path(creds) / "governance.p7s").find("participants>true") != std::string::npos);
+  check_refused(p, creds, "governance.p7s", "altered after it was signed");
+}
+
+TEST_CASE("a launch stops at its first agent that fails before the run, with the agent's reason",
+          "[distributed][security]") {
+  Processes p(25);
+  const std::string sc = p.write("four.yaml", small_scenario(4, 5.0));
+  // Robot 5's credentials under robot 3's file names: each file is sound, so only the agent
+  // finds out, when its permissions refuse it robot 3's topics.
+  const std::string creds = copy_credentials(p, make_credentials(p, "credentials", 6), "stolen");
+  for (const std::string ext : {".pem", ".key"}) {
+    fs::copy(fs::path(creds) / ("agent_5" + ext), fs::path(creds) / ("agent_3" + ext),
+             fs::copy_options::overwrite_existing);
+  }
+  fs::copy(fs::path(creds) / "permissions_agent_5.p7s", fs::path(creds) / "permissions_agent_3.p7s",
+           fs::copy_options::overwrite_existing);
+  const std::string err = (p.dir() / "launch.err").string();
+  // Waiting out --join-timeout would take the test past its timeout.
+  const int rc = shell(bin("swarm") + " launch " + sc + " --security " + creds + " --domain " +
+                       p.domain() + " --join-timeout 3000 --out " + (p.dir() / "launched").string() +
+                       " 2>" + err);
+  const std::string said = slurp(err);
+  INFO(said);
+  CHECK(rc == 1);
+  CHECK(said.find("robot_agent_3 failed before the run started") != std::string::npos);
+  CHECK(said.find("not allowed by the permissions of agent_3") != std::string::npos);
+  const auto launched = read_json(p.dir() / "launched" / "launch.json");
+  CHECK(launched["processes"]["robot_agent_3"]["exit_code"] == 1);
+}
 
 TEST_CASE("a secured launch gives the trajectory of swarm run", "[distributed][security]") {
   Processes p(49);

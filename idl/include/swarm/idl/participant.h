@@ -74,6 +74,12 @@ DdsOptions dds_options_from_env(DdsOptions base);
 bool wait_for_discovery_server(const DdsOptions& options, const std::string& who,
                                const std::function<bool()>& stop);
 
+/// With DDS Security, throws std::runtime_error naming each credential file of
+/// options.security_identity that Fast DDS would refuse, and why (security_check.h); Fast DDS
+/// itself says nothing useful. DdsNode calls it; a process that waits before it creates its
+/// participant calls it first.
+void check_security_credentials(const DdsOptions& options);
+
 /// Logs `name`'s info and above to `file` (if not empty), warnings and errors to stderr.
 void setup_process_logging(const std::string& name, const std::string& file);
 

@@ -1,8 +1,6 @@
 #pragma once
 // The layout of a DDS Security credentials directory (deploy/make_security.sh). Header-only and
-// free of Fast DDS, so `swarm launch` can check one before it starts anything.
-
-#include <unistd.h>
+// free of Fast DDS.
 
 #include <filesystem>
 #include <string>
@@ -30,16 +28,6 @@ inline SecurityFiles security_files(const std::string& dir, const std::string& i
           at("permissions_" + identity + ".p7s")};
 }
 
-/// The problems with `identity`'s credentials in `dir` (files missing or unreadable), one a
-/// line; empty if every file is there.
-inline std::string security_problems(const std::string& dir, const std::string& identity) {
-  const SecurityFiles f = security_files(dir, identity);
-  std::string problems;
-  for (const std::string& path :
-       {f.ca, f.certificate, f.private_key, f.governance, f.permissions}) {
-    if (::access(path.c_str(), R_OK) != 0) problems += "cannot read " + path + "\n";
-  }
-  return problems;
-}
+// What is wrong with them: security_check.h.
 
 }  // namespace swarm::idl
