@@ -59,6 +59,7 @@ endif()
 add_library(swarm_firmware
   src/firmware/wire.cpp
   src/firmware/link.cpp
+  src/firmware/link_session.cpp
   src/firmware/firmware.cpp
   src/firmware/hardware.cpp
 )

@@ -4,16 +4,20 @@
 // the firmware, never here; the firmware gets its configuration in the hello exchange.
 
 #include <signal.h>
+#include <unistd.h>
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include "swarm/agent/agent_shell.h"
 #include "swarm/firmware/link.h"
+#include "swarm/firmware/link_session.h"
 #include "swarm/firmware/wire.h"
 
 namespace {
@@ -21,12 +25,10 @@ namespace {
 using namespace swarm;
 using Clock = std::chrono::steady_clock;
 
-// A firmware silent this long (no command, no keep-alive) is taken for gone.
-constexpr auto kFirmwareSilence = std::chrono::seconds(3);
-
 class GatewayDriver : public RobotDriver {
  public:
-  GatewayDriver(std::unique_ptr<wire::Link> link, RobotId id) : link_(std::move(link)), id_(id) {}
+  GatewayDriver(std::unique_ptr<wire::Link> link, RobotId id)
+      : link_(std::move(link)), id_(id), session_(wire::random_nonce()) {}
   ~GatewayDriver() override { stop_thread(); }
 
   void attach(AgentLink& shell) override {
@@ -55,7 +57,7 @@ class GatewayDriver : public RobotDriver {
     wire::Config c;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      c.firmware_session = firmware_session_;
+      c.firmware_session = session_.firmware_session();
       awaiting_ready_ = true;
     }
     c.robot_id = context.robot_id;
@@ -124,6 +126,14 @@ class GatewayDriver : public RobotDriver {
     return {};
   }
 
+  // Answers hello `h` (its firmware session, this gateway's nonce). Called with mutex_ held by
+  // `lock`, which it releases.
+  void answer_hello(const wire::Hello& h, std::unique_lock<std::mutex>& lock) {
+    const wire::Hello a = session_.answer(h, id_, kind_, controller_, params_hash_);
+    lock.unlock();
+    send(wire::Message{0, 0, a});
+  }
+
   // Logs what the link dropped since the last time (all of it at the end).
   void log_rejections(bool total) {
     const wire::RejectionCounts& now = link_->rejected();
@@ -150,9 +160,11 @@ class GatewayDriver : public RobotDriver {
       std::string gone;
       {
         std::lock_guard<std::mutex> lock(mutex_);
-        if (firmware_ok_ && (!present || now - heard_ > kFirmwareSilence)) {
+        if (firmware_ok_ && (!present || session_.silent(now))) {
           gone = present ? "the firmware fell silent" : "the firmware left the link";
           firmware_ok_ = awaiting_ready_ = false;
+          session_.gone();
+          link_->release_peer();
         }
       }
       if (!gone.empty() && !finishing_) shell_->controller_gone(gone);
@@ -166,10 +178,33 @@ class GatewayDriver : public RobotDriver {
 
   void handle(wire::Message m) {
     std::unique_lock<std::mutex> lock(mutex_);
-    heard_ = Clock::now();
+    const auto now = Clock::now();
     if (auto* h = std::get_if<wire::Hello>(&m.body)) {
-      if (firmware_ok_ && h->firmware_session == firmware_session_) return;  // said again
       if (controller_.empty()) return;  // the run's configuration is not in yet: it says it again
+      switch (session_.classify(*h, now)) {
+        case wire::GatewaySession::HelloKind::kAgain:
+          session_.heard(now);
+          answer_hello(*h, lock);  // its answer may have been lost
+          return;
+        case wire::GatewaySession::HelloKind::kStale:
+          // Left behind by another gateway (its pty path reused, its UDP port taken over): it
+          // gives up on this answer. It is not this run's firmware, whatever it says it is.
+          if (told_stale_.insert(h->firmware_session).second) {
+            spdlog::warn("robot {}: a firmware {:016x} of another gateway session (link nonce "
+                         "{:016x}, this one's {:016x}) said hello on {}: telling it so, ignoring it",
+                         id_, h->firmware_session, h->link_nonce, session_.nonce(), link_->describe());
+          }
+          answer_hello(*h, lock);
+          return;
+        case wire::GatewaySession::HelloKind::kSecond:
+          if (told_second_.insert(h->firmware_session).second) {
+            spdlog::error("robot {}: two firmwares on one link ({}): firmware {:016x} said hello "
+                          "while firmware {:016x} is still heard; refusing the second",
+                          id_, link_->describe(), h->firmware_session, session_.firmware_session());
+          }
+          return;
+        case wire::GatewaySession::HelloKind::kNew: break;
+      }
       const bool restarted = firmware_ok_;
       const std::string problem = hello_problem(*h);
       if (!problem.empty()) {
@@ -179,17 +214,34 @@ class GatewayDriver : public RobotDriver {
         shell_->fail(kExitAgentRefused, "firmware refused: " + problem);
         return;
       }
-      firmware_session_ = h->firmware_session;
+      session_.serve(*h, now);
+      link_->bind_peer();  // UDP: only this firmware's address from now on
       firmware_ok_ = true;
       awaiting_ready_ = false;
-      lock.unlock();
-      spdlog::info("robot {}: firmware {:016x} said hello on {} ({})", id_, h->firmware_session,
-                   link_->describe(), restarted ? "restarted: joining again with a fresh controller" : "it matches the run");
+      const std::string peer = link_->describe_peer();
+      spdlog::info("robot {}: firmware {:016x} said hello on {}{} ({})", id_, h->firmware_session,
+                   link_->describe(), peer.empty() ? "" : " from " + peer,
+                   restarted ? "restarted: joining again with a fresh controller" : "it matches the run");
+      answer_hello(*h, lock);
       if (restarted) shell_->controller_gone("the firmware restarted");
       return;
     }
     if (auto* r = std::get_if<wire::Ready>(&m.body)) {
-      if (!awaiting_ready_ || r->firmware_session != firmware_session_) return;  // a keep-alive
+      if (!firmware_ok_ || r->firmware_session != session_.firmware_session()) {
+        // A configured firmware this gateway never answered (over UDP, one of a gateway that
+        // was here before): the answer tells it that the link's gateway changed.
+        if (r->firmware_session == 0) return;
+        if (told_stale_.insert(r->firmware_session).second) {
+          spdlog::warn("robot {}: a keep-alive of firmware {:016x}, which this gateway does not "
+                       "serve: telling it so", id_, r->firmware_session);
+        }
+        wire::Hello unknown;
+        unknown.firmware_session = r->firmware_session;
+        answer_hello(unknown, lock);
+        return;
+      }
+      session_.heard(now);
+      if (!awaiting_ready_) return;  // a keep-alive
       awaiting_ready_ = false;
       lock.unlock();
       spdlog::info("robot {}: the firmware runs the configuration", id_);
@@ -198,11 +250,13 @@ class GatewayDriver : public RobotDriver {
     }
     if (auto* c = std::get_if<wire::Command>(&m.body)) {
       if (!firmware_ok_) return;
+      session_.heard(now);
       lock.unlock();
       shell_->answer(c->command, c->telemetry);
       return;
     }
     if (auto* b = std::get_if<wire::Bye>(&m.body)) {
+      if (!firmware_ok_) return;  // from no firmware this gateway serves
       lock.unlock();
       if (b->code == wire::ByeReason::kRefused) {
         spdlog::error("robot {}: the firmware refused the configuration: {}", id_, b->reason);
@@ -228,10 +282,20 @@ class GatewayDriver : public RobotDriver {
   double clock_speed_ = 1.0;
   bool firmware_ok_ = false;     // a matching firmware said hello and is there
   bool awaiting_ready_ = false;  // a configuration went out; its ready not back yet
-  std::uint64_t firmware_session_ = 0;
-  Clock::time_point heard_{};
+  wire::GatewaySession session_;  // this gateway's nonce, the firmware it serves
+  std::set<std::uint64_t> told_stale_, told_second_;  // firmware sessions logged once
   wire::RejectionCounts logged_;  // relay thread only
 };
+
+// The pty link's path, removed by a signal that ends the gateway (SIGINT and SIGTERM end it
+// cleanly, the link removing it; only SIGKILL leaves it, and swarm launch removes it then).
+char g_link_path[4096] = {};
+
+void remove_link_and_die(int sig) {
+  if (g_link_path[0] != '\0') ::unlink(g_link_path);
+  signal(sig, SIG_DFL);
+  raise(sig);
+}
 
 }  // namespace
 
@@ -252,6 +316,12 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "robot_gateway: %s\n", e.what());
     return 2;
+  }
+  if (link.rfind("pty:", 0) == 0 && link.size() - 4 < sizeof g_link_path) {
+    std::snprintf(g_link_path, sizeof g_link_path, "%s", link.c_str() + 4);
+    for (const int sig : {SIGHUP, SIGQUIT, SIGABRT, SIGSEGV, SIGBUS, SIGFPE, SIGILL}) {
+      signal(sig, remove_link_and_die);
+    }
   }
   GatewayDriver driver(std::move(l), options.id);
   return run_agent_shell(options, driver, "robot_gateway");

@@ -2,17 +2,18 @@
 
 #include "swarm/firmware/firmware.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <random>
+#include <filesystem>
 #include <thread>
 
 #include "swarm/control/controller.h"
 #include "swarm/firmware/link.h"
-#include "swarm/robot/session_id.h"
+#include "swarm/firmware/link_session.h"
 
 namespace swarm::firmware {
 namespace {
@@ -29,8 +30,11 @@ void say(const char* format, const std::string& text) {
 class LinkBody : public Body {
  public:
   LinkBody(std::string uri, Identity who, double give_up_s, FaultInjection faults)
-      : uri_(std::move(uri)), who_(std::move(who)), give_up_s_(give_up_s), faults_(faults) {
-    session_ = new_session_id();
+      : uri_(std::move(uri)),
+        who_(std::move(who)),
+        give_up_s_(give_up_s),
+        faults_(faults),
+        session_(wire::random_nonce()) {
     // A bad URI is refused at once; an absent device or gateway is waited for.
     if (uri_.rfind("serial:", 0) != 0 && uri_.rfind("udp:", 0) != 0) {
       throw std::runtime_error("--link " + uri_ + ": expected serial:PATH or udp:HOST:PORT");
@@ -49,6 +53,11 @@ class LinkBody : public Body {
         return e;
       }
       if (!link_ && !open()) {
+        if (!gone_.empty()) {
+          e.kind = BodyEvent::Kind::kLost;
+          e.reason = gone_;
+          return e;
+        }
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
         continue;
       }
@@ -58,7 +67,8 @@ class LinkBody : public Body {
       // over UDP only a message does.
       if (serial_) heard_ = now;
       if (!configured_ && now - last_hello_ > std::chrono::milliseconds(500)) {
-        wire::Hello h{who_.robot_id, who_.robot_kind, who_.controller, who_.params_hash, session_};
+        wire::Hello h{who_.robot_id, who_.robot_kind, who_.controller, who_.params_hash,
+                      session_.session(), session_.link_nonce()};
         link_->send(wire::Message{0, 0, h});
         last_hello_ = now;
       }
@@ -66,15 +76,33 @@ class LinkBody : public Body {
       auto m = link_->receive(std::min(100, std::max(1, static_cast<int>(
           std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count()))));
       if (link_->broken()) {
-        say("link %s broke; reopening it", uri_);
         link_.reset();
         configured_ = false;
+        if (pty_) {
+          // Only its gateway's exit closes a pty's other end, and a pseudo-terminal's number
+          // is given to the next process that asks: the path may lead to another run's
+          // gateway now (or soon), never back to this one's.
+          say("link %s broke: its gateway left the pseudo-terminal", uri_);
+          e.kind = BodyEvent::Kind::kLost;
+          e.reason = "the gateway of " + uri_ + " is gone (a pseudo-terminal is never reopened)";
+          return e;
+        }
+        say("link %s broke; reopening it", uri_);
         continue;
       }
       if (!m) continue;
       heard_ = Clock::now();
+      if (auto* h = std::get_if<wire::Hello>(&m->body)) {
+        const std::string why = session_.on_gateway_hello(*h);
+        if (!why.empty()) {
+          e.kind = BodyEvent::Kind::kLost;
+          e.reason = why;
+          return e;
+        }
+        continue;
+      }
       if (auto* c = std::get_if<wire::Config>(&m->body)) {
-        if (c->firmware_session != session_) continue;  // another firmware's answer
+        if (c->firmware_session != session_.session()) continue;  // another firmware's answer
         e.kind = BodyEvent::Kind::kConfigured;
         e.config = std::move(*c);
         robot_id_ = e.config.robot_id;
@@ -126,7 +154,17 @@ class LinkBody : public Body {
  private:
   bool open() {
     try {
+      const std::optional<dev_t> device = serial_device();
+      if (device_ && device && *device != *device_) {
+        gone_ = uri_ + " now names another device: the link's identity changed";
+        return false;
+      }
       link_ = wire::open_link(uri_, wire::LinkEnd::kFirmware);
+      if (!device_ && device) {
+        device_ = device;
+        std::error_code ec;
+        pty_ = std::filesystem::canonical(uri_.substr(7), ec).string().rfind("/dev/pts/", 0) == 0;
+      }
       say("link %s open", link_->describe());
       last_hello_ = Clock::time_point{};
       return true;
@@ -139,8 +177,15 @@ class LinkBody : public Body {
     }
   }
 
+  // The device a serial: URI names (nullopt: UDP, or not there).
+  std::optional<dev_t> serial_device() const {
+    struct stat st {};
+    if (!serial_ || ::stat(uri_.c_str() + 7, &st) != 0) return std::nullopt;
+    return st.st_rdev;
+  }
+
   void send_ready() {
-    link_->send(wire::Message{0, 0, wire::Ready{session_, params_hash_}});
+    link_->send(wire::Message{0, 0, wire::Ready{session_.session(), params_hash_}});
     last_ready_ = Clock::now();
   }
 
@@ -175,7 +220,10 @@ class LinkBody : public Body {
   double give_up_s_;
   FaultInjection faults_;
   std::unique_ptr<wire::Link> link_;
-  std::uint64_t session_ = 0;
+  wire::FirmwareSession session_;  // this firmware's session, its gateway's nonce
+  std::optional<dev_t> device_;    // the serial device first opened
+  bool pty_ = false;               // it is a pseudo-terminal's slave
+  std::string gone_;               // why the link cannot be reopened (empty: it can)
   std::uint64_t params_hash_ = 0;
   std::uint32_t robot_id_ = 0;
   bool configured_ = false;

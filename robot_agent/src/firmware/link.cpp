@@ -145,8 +145,20 @@ class StreamLink : public Link {
   bool present_ = false;
 };
 
-// UDP: the gateway binds HOST:PORT and answers the address of the last valid message; the
-// firmware sends to HOST:PORT.
+// The `rejected_samples` key of a datagram from an address the link is not bound to.
+constexpr const char* kForeignSender = "wire_foreign_sender";
+
+bool same_address(const sockaddr_storage& a, const sockaddr_storage& b) {
+  if (a.ss_family != AF_INET || b.ss_family != AF_INET) return false;
+  const auto& x = reinterpret_cast<const sockaddr_in&>(a);
+  const auto& y = reinterpret_cast<const sockaddr_in&>(b);
+  return x.sin_addr.s_addr == y.sin_addr.s_addr && x.sin_port == y.sin_port;
+}
+
+// UDP: the gateway binds HOST:PORT and answers the address of the last valid message until it
+// binds the link to its firmware's (bind_peer); the firmware sends to HOST:PORT. A bound end
+// drops and counts datagrams from anywhere else before decoding them, so that they touch
+// neither the session nor its sequence numbers.
 class UdpLink : public Link {
  public:
   UdpLink(int fd, std::string uri, std::optional<sockaddr_storage> peer, socklen_t peer_len)
@@ -171,9 +183,13 @@ class UdpLink : public Link {
       const ssize_t n = ::recvfrom(fd_, buffer.data(), buffer.size(), 0,
                                    reinterpret_cast<sockaddr*>(&from), &from_len);
       if (n < 0) continue;
+      if (bound_ && !same_address(from, *peer_)) {
+        ++rejected_[kForeignSender];
+        continue;
+      }
       auto m = decode_datagram(buffer.data(), static_cast<std::size_t>(n), last_sequence_, rejected_);
       if (!m) continue;
-      if (!fixed_peer_) {
+      if (!bound_) {
         peer_ = from;
         peer_len_ = from_len;
       }
@@ -181,11 +197,23 @@ class UdpLink : public Link {
     }
   }
   bool peer_present() override { return peer_.has_value(); }
+  void bind_peer() override { bound_ = peer_.has_value(); }
+  void release_peer() override {
+    if (!fixed_peer_) bound_ = false;
+  }
+  std::string describe_peer() const override {
+    if (!peer_ || peer_->ss_family != AF_INET) return {};
+    const auto& a = reinterpret_cast<const sockaddr_in&>(*peer_);
+    char host[INET_ADDRSTRLEN] = {};
+    inet_ntop(AF_INET, &a.sin_addr, host, sizeof host);
+    return std::string(host) + ":" + std::to_string(ntohs(a.sin_port));
+  }
   bool broken() const override { return false; }
   const RejectionCounts& rejected() const override { return rejected_; }
   std::string describe() const override { return uri_; }
   std::uint64_t next_sequence() const override { return sequence_; }
-  void fix_peer() { fixed_peer_ = true; }
+  // The firmware's end: the gateway's address, for good.
+  void fix_peer() { fixed_peer_ = bound_ = true; }
 
  private:
   int fd_;
@@ -193,6 +221,7 @@ class UdpLink : public Link {
   std::optional<sockaddr_storage> peer_;
   socklen_t peer_len_;
   bool fixed_peer_ = false;
+  bool bound_ = false;  // only peer_ is heard
   std::optional<std::uint64_t> last_sequence_;
   RejectionCounts rejected_;
   std::uint64_t sequence_ = 0;

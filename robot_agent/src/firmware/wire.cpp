@@ -136,6 +136,7 @@ void put(Writer& w, const Hello& h) {
   w.str(h.controller, kMaxControllerChars, "hello controller");
   w.u64(h.params_hash);
   w.u64(h.firmware_session);
+  w.u64(h.link_nonce);
 }
 bool get(Reader& r, Hello& h) {
   h.robot_id = r.u32();
@@ -143,6 +144,7 @@ bool get(Reader& r, Hello& h) {
   h.controller = r.str(kMaxControllerChars);
   h.params_hash = r.u64();
   h.firmware_session = r.u64();
+  h.link_nonce = r.u64();
   return r.done();
 }
 

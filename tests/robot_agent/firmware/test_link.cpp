@@ -1,6 +1,9 @@
-// The wire protocol's carriers (a pseudo-terminal, UDP), the firmware's check of a
-// configuration, and the hardware backend's refusal on a machine that is not a robot.
+// The wire protocol's carriers (a pseudo-terminal, UDP), the link sessions' rules, the
+// firmware's check of a configuration, and the hardware backend's refusal on a machine that is
+// not a robot.
 
+#include <arpa/inet.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
@@ -8,6 +11,7 @@
 
 #include "swarm/firmware/firmware.h"
 #include "swarm/firmware/link.h"
+#include "swarm/firmware/link_session.h"
 
 using namespace swarm;
 using namespace swarm::wire;
@@ -92,6 +96,117 @@ TEST_CASE("a udp link: the gateway answers where the firmware's messages come fr
   REQUIRE(r);
   CHECK(r->type() == MessageType::kReady);
   CHECK(gateway->rejected().at("wire_bad_crc") == 1);
+}
+
+TEST_CASE("a gateway serves one firmware at a time: a second one is refused while the first is "
+          "heard, one of another gateway session never, a silent one is replaced",
+          "[link][faults]") {
+  using Kind = GatewaySession::HelloKind;
+  const auto t0 = GatewaySession::Clock::now();
+  GatewaySession g(0xA11CE);
+  const Hello first{kAnyRobot, "", "", 0, 1, 0};
+  CHECK(g.classify(first, t0) == Kind::kNew);
+  g.serve(first, t0);
+  const Hello answer = g.answer(first, 3, "marxbot", "random_walk", 99);
+  CHECK(answer.firmware_session == 1);
+  CHECK(answer.link_nonce == 0xA11CE);
+  CHECK(answer.robot_id == 3);
+  // The served firmware again, now with the nonce it was given.
+  Hello again = first;
+  again.link_nonce = 0xA11CE;
+  CHECK(g.classify(again, t0 + std::chrono::seconds(1)) == Kind::kAgain);
+  // Another firmware while the first is heard: refused, with or without this gateway's nonce.
+  const Hello second{kAnyRobot, "", "", 0, 2, 0};
+  g.heard(t0 + std::chrono::seconds(2));
+  CHECK(g.classify(second, t0 + std::chrono::seconds(4)) == Kind::kSecond);
+  Hello second_with_nonce = second;
+  second_with_nonce.link_nonce = 0xA11CE;
+  CHECK(g.classify(second_with_nonce, t0 + std::chrono::seconds(4)) == Kind::kSecond);
+  // A firmware answered by another gateway session (a killed gateway's, its path reused): never
+  // served, even with nobody else on the link.
+  const Hello stale{kAnyRobot, "", "", 0, 5, 0xB0B};
+  CHECK(g.classify(stale, t0 + std::chrono::seconds(4)) == Kind::kStale);
+  // The first one silent for kFirmwareSilence: taken for gone, the second one is served.
+  const auto later = t0 + std::chrono::seconds(2) + kFirmwareSilence + std::chrono::milliseconds(1);
+  CHECK(g.silent(later));
+  CHECK(g.classify(second, later) == Kind::kNew);
+  CHECK(g.classify(stale, later) == Kind::kStale);
+  g.gone();
+  CHECK_FALSE(g.serving());
+  CHECK(g.firmware_session() == 0);
+  CHECK(g.classify(stale, later) == Kind::kStale);
+  CHECK(g.classify(second, later) == Kind::kNew);
+}
+
+TEST_CASE("a firmware stays with the gateway session that first answered it and gives up when its "
+          "link leads to another",
+          "[link][faults]") {
+  FirmwareSession f(7);
+  CHECK(f.link_nonce() == 0);
+  // An answer to another firmware before its own: nothing to it.
+  CHECK(f.on_gateway_hello(Hello{3, "", "", 0, 8, 0xA11CE}).empty());
+  CHECK(f.link_nonce() == 0);
+  CHECK(f.on_gateway_hello(Hello{3, "", "", 0, 7, 0xA11CE}).empty());
+  CHECK(f.link_nonce() == 0xA11CE);
+  CHECK(f.on_gateway_hello(Hello{3, "", "", 0, 7, 0xA11CE}).empty());
+  CHECK(f.on_gateway_hello(Hello{3, "", "", 0, 8, 0xA11CE}).empty());  // its gateway, to another
+  // Another gateway session, answering this firmware or any other: the link's identity changed.
+  CHECK_THAT(f.on_gateway_hello(Hello{3, "", "", 0, 7, 0xB0B}),
+             Catch::Contains("another gateway session"));
+  CHECK_THAT(f.on_gateway_hello(Hello{3, "", "", 0, 9, 0xB0B}),
+             Catch::Contains("another gateway session"));
+  CHECK(f.link_nonce() == 0xA11CE);  // still bound to the first
+  CHECK(random_nonce() != 0);
+}
+
+TEST_CASE("a udp link is bound to its firmware's and its gateway's addresses: a datagram from "
+          "anywhere else, a bye among them, is dropped and counted",
+          "[link][faults]") {
+  const std::string port = std::to_string(48000 + getpid() % 1000);
+  auto gateway = open_link("udp:127.0.0.1:" + port, LinkEnd::kGateway);
+  auto firmware = open_link("udp:127.0.0.1:" + port, LinkEnd::kFirmware);
+  REQUIRE(firmware->send(Message{0, 0, Hello{kAnyRobot, "", "", 0, 1, 0}}));
+  REQUIRE(receive(*gateway));
+  gateway->bind_peer();  // the gateway took the hello
+  const std::string firmware_address = gateway->describe_peer();
+  REQUIRE(firmware_address.rfind("127.0.0.1:", 0) == 0);
+  // Another process on the machine sends byes to both ends.
+  const int rogue = ::socket(AF_INET, SOCK_DGRAM, 0);
+  REQUIRE(rogue >= 0);
+  const auto send_to = [&](const std::string& address, const Message& m) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(std::stoi(address.substr(address.rfind(':') + 1))));
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    const auto bytes = encode(m);
+    REQUIRE(::sendto(rogue, bytes.data(), bytes.size(), 0, reinterpret_cast<const sockaddr*>(&a),
+                     sizeof a) == static_cast<ssize_t>(bytes.size()));
+  };
+  const Message bye{1000, 0, Bye{ByeReason::kFinished, "forged"}};
+  send_to("127.0.0.1:" + port, bye);
+  send_to(firmware_address, bye);
+  // Neither end takes it; the real messages still come through, in order, and go back to the
+  // firmware (the gateway did not re-point to the rogue).
+  REQUIRE(firmware->send(Message{0, 0, Ready{1, 0}}));
+  auto r = receive(*gateway);
+  REQUIRE(r);
+  CHECK(r->type() == MessageType::kReady);
+  CHECK(gateway->rejected().at("wire_foreign_sender") == 1);
+  CHECK(gateway->describe_peer() == firmware_address);
+  REQUIRE(gateway->send(Message{0, 0, config_for("random_walk")}));
+  auto c = receive(*firmware);
+  REQUIRE(c);
+  CHECK(c->type() == MessageType::kConfig);
+  CHECK(firmware->rejected().at("wire_foreign_sender") == 1);
+  CHECK_FALSE(gateway->rejected().count("wire_out_of_order"));
+  // The firmware gone, the gateway takes the next hello from wherever it comes.
+  gateway->release_peer();
+  send_to("127.0.0.1:" + port, Message{0, 0, Hello{kAnyRobot, "", "", 0, 2, 0}});
+  auto h = receive(*gateway);
+  REQUIRE(h);
+  CHECK(std::get<Hello>(h->body).firmware_session == 2);
+  CHECK(gateway->describe_peer() != firmware_address);
+  ::close(rogue);
 }
 
 TEST_CASE("a bad link URI is refused saying what is expected", "[link]") {

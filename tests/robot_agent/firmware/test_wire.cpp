@@ -156,13 +156,14 @@ TEST_CASE("a command with telemetry crosses the wire bit for bit", "[wire]") {
 }
 
 TEST_CASE("hello, config, ready and bye cross the wire unchanged", "[wire]") {
-  Hello h{3, "marxbot", "random_walk", 0x0123456789ABCDEFull, 77};
+  Hello h{3, "marxbot", "random_walk", 0x0123456789ABCDEFull, 77, 0xFEDCBA9876543210ull};
   const auto hello = std::get<Hello>(round_trip(message(0, h)).body);
   CHECK(hello.robot_id == 3);
   CHECK(hello.robot_kind == "marxbot");
   CHECK(hello.controller == "random_walk");
   CHECK(hello.params_hash == h.params_hash);
   CHECK(hello.firmware_session == 77);
+  CHECK(hello.link_nonce == h.link_nonce);
 
   const Config c = busy_config();
   const auto config = std::get<Config>(round_trip(message(1, c)).body);

@@ -38,12 +38,23 @@ class Link {
   virtual bool send_raw(const std::vector<std::uint8_t>& bytes) = 0;
   /// The next sequence number send() will use.
   virtual std::uint64_t next_sequence() const = 0;
+  /// UDP, the gateway's end: binds the link to the sender of the last message received (the
+  /// firmware whose hello it took). From then on only that address is answered and heard;
+  /// datagrams from any other are dropped and counted (`wire_foreign_sender`). A stream has
+  /// one peer: nothing to do.
+  virtual void bind_peer() {}
+  /// UDP, the gateway's end: the bound firmware is gone; the next hello may come from anywhere.
+  virtual void release_peer() {}
+  /// Where the peer is, for logs: UDP its address (empty while none is known); else empty.
+  virtual std::string describe_peer() const { return {}; }
 };
 
 /// Opens `uri` for `end`: `serial:PATH` (a serial device or pty slave; 8N1 raw, 115200 baud
 /// on a real line), `pty:PATH` (gateway only: a new pseudo-terminal, PATH made a symlink to
 /// its slave for the firmware to open, removed when the link closes) or `udp:HOST:PORT`
-/// (the gateway binds it, the firmware sends to it). Throws std::runtime_error saying why.
+/// (the gateway binds it, the firmware sends to it and hears only it: a datagram from any
+/// other address is dropped and counted, `wire_foreign_sender`). Throws std::runtime_error
+/// saying why.
 std::unique_ptr<Link> open_link(const std::string& uri, LinkEnd end);
 
 }  // namespace swarm::wire

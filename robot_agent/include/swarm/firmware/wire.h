@@ -24,8 +24,9 @@ namespace swarm::wire {
 constexpr std::uint8_t kMagic0 = 0xA5;
 /// Second byte of the mark.
 constexpr std::uint8_t kMagic1 = 0x5A;
-/// Protocol version of this build; a message of another version is rejected.
-constexpr std::uint8_t kVersion = 1;
+/// Protocol version of this build; a message of another version is rejected. 2: the hello's
+/// link nonce, hellos both ways.
+constexpr std::uint8_t kVersion = 2;
 /// Bytes before the payload: mark, version, type, payload length, sequence, tick.
 constexpr std::size_t kHeaderBytes = 24;
 /// Bytes after the payload: CRC-32 of header and payload.
@@ -52,7 +53,8 @@ constexpr std::uint32_t kAnyRobot = 0xFFFFFFFFu;
 
 /// What a message is; the byte in the header.
 enum class MessageType : std::uint8_t {
-  kHello = 1,    ///< firmware -> gateway: who the firmware is (repeated until configured)
+  kHello = 1,    ///< firmware -> gateway: who the firmware is (repeated until configured);
+                 ///< gateway -> firmware: the answer, with the gateway's link nonce
   kConfig = 2,   ///< gateway -> firmware: the run's configuration; (re)starts the controller
   kReady = 3,    ///< firmware -> gateway: configured (and every second as a keep-alive)
   kFrame = 4,    ///< gateway -> firmware: the sensor frame of a tick
@@ -61,12 +63,17 @@ enum class MessageType : std::uint8_t {
 };
 
 /// Firmware -> gateway: who the firmware is. Empty strings and 0 mean "whatever the run uses".
+/// Gateway -> firmware, the answer to a hello (link_session.h): the robot, kind, controller and
+/// parameters hash it serves, the firmware session answered and the gateway's link nonce.
 struct Hello {
   std::uint32_t robot_id = kAnyRobot;  ///< the robot it is, or kAnyRobot
   std::string robot_kind;              ///< "marxbot", "epuck", or empty
   std::string controller;              ///< controller it must run, or empty
   std::uint64_t params_hash = 0;       ///< params_hash() of the parameters it expects, or 0
-  std::uint64_t firmware_session = 0;  ///< random per firmware start
+  std::uint64_t firmware_session = 0;  ///< random per firmware start (an answer: the one answered)
+  /// The gateway's link nonce (random per gateway start): in a firmware's hello the one its
+  /// gateway gave it, 0 before any answer; in the gateway's answer its own.
+  std::uint64_t link_nonce = 0;
 };
 
 /// Gateway -> firmware: everything the controller is started with (no scenario file needed).
