@@ -266,6 +266,7 @@ std::optional<int> LaunchCommand::run() {
   std::unique_ptr<HostPlan> plan;
   if (inventory) plan = std::make_unique<HostPlan>(std::move(*inventory), out, domain);
   std::map<pid_t, std::string> children;
+  std::map<std::string, std::string> gateway_links;  // gateway name -> its pty link
   nlohmann::json processes = nlohmann::json::object();  // name -> exit code and peak memory
   auto reap = [&](int flags) {
     int status = 0;
@@ -278,6 +279,13 @@ std::optional<int> LaunchCommand::run() {
     if (pid <= 0) return pid;
     const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     processes[children[pid]] = {{"exit_code", rc}, {"max_rss_kib", usage.ru_maxrss}};
+    // A gateway's pty link goes with it, however it ended (a killed one cannot remove it): a
+    // firmware never finds its way through it to a pseudo-terminal that another process has
+    // since been given under the same /dev/pts number.
+    if (const auto link = gateway_links.find(children[pid]); link != gateway_links.end()) {
+      std::error_code ec;
+      fs::remove(link->second, ec);
+    }
     return pid;
   };
   // With --hosts, on `host`: the program from the host's bin directory, the log over ssh.
@@ -322,6 +330,7 @@ std::optional<int> LaunchCommand::run() {
   auto start_firmware = [&](const std::string& r, std::vector<std::string> command) {
     const std::string pty = logs + "robot_firmware_" + r + ".pty";
     fs::remove(pty);
+    gateway_links["robot_gateway_" + r] = pty;
     start_child("robot_gateway_" + r, {(bin / "robot_gateway").string(), "--id", r, "--domain", dom,
                                        "--lease", lease, "--link", "pty:" + pty});
     const auto deadline = Clock::now() + std::chrono::seconds(10);

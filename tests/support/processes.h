@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cstdio>
@@ -51,15 +52,21 @@ class Processes {
     // What still runs is stopped by pid: SIGTERM first, so that it closes its participant (Fast
     // DDS removes a shared-memory port's files when the last process using it closes it, which a
     // killed process never does), then SIGKILL for what is left after 5 s.
+    // A process group of ours (start_group) goes whole: what its leader started, and left
+    // behind if it died (a firmware whose gateway was killed), with it.
     for (auto& [pid, name] : pids_) kill(pid, SIGTERM);
+    for (const pid_t group : groups_) kill(-group, SIGTERM);
     const auto deadline = Clock::now() + std::chrono::seconds(5);
-    while (!pids_.empty() && Clock::now() < deadline) {
+    const auto group_alive = [](pid_t group) { return kill(-group, 0) == 0; };
+    while ((!pids_.empty() || std::any_of(groups_.begin(), groups_.end(), group_alive)) &&
+           Clock::now() < deadline) {
       for (auto it = pids_.begin(); it != pids_.end();) {
         it = waitpid(it->first, nullptr, WNOHANG) == it->first ? pids_.erase(it) : std::next(it);
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     for (auto& [pid, name] : pids_) kill(pid, SIGKILL);
+    for (const pid_t group : groups_) kill(-group, SIGKILL);
     for (auto& [pid, name] : pids_) waitpid(pid, nullptr, 0);
     if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) {
       // nothing to clean, or the tool is missing: either way nothing of ours is left running
@@ -93,7 +100,15 @@ class Processes {
   /// network namespace NS); {}: directly.
   void run_under(std::vector<std::string> prefix) { prefix_ = std::move(prefix); }
 
-  pid_t start(const std::string& name, std::vector<std::string> argv) {
+  /// Starts `argv` as the leader of a new process group, which the test's end stops whole
+  /// (swarm launch: its world, agents, gateways and firmwares, even those it left behind).
+  pid_t start_group(const std::string& name, std::vector<std::string> argv) {
+    const pid_t pid = start(name, std::move(argv), true);
+    groups_.push_back(pid);
+    return pid;
+  }
+
+  pid_t start(const std::string& name, std::vector<std::string> argv, bool own_group = false) {
     argv.insert(argv.begin(), prefix_.begin(), prefix_.end());
     std::vector<char*> cargs;
     for (auto& a : argv) cargs.push_back(a.data());
@@ -103,9 +118,16 @@ class Processes {
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
     posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    posix_spawnattr_t attributes;
+    posix_spawnattr_init(&attributes);
+    if (own_group) {
+      posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETPGROUP);
+      posix_spawnattr_setpgroup(&attributes, 0);
+    }
     pid_t pid = 0;
-    const int rc = posix_spawnp(&pid, cargs[0], &actions, nullptr, cargs.data(), environ);
+    const int rc = posix_spawnp(&pid, cargs[0], &actions, &attributes, cargs.data(), environ);
     posix_spawn_file_actions_destroy(&actions);
+    posix_spawnattr_destroy(&attributes);
     REQUIRE(rc == 0);
     pids_[pid] = name;
     return pid;
@@ -180,12 +202,17 @@ class Processes {
   }
   nlohmann::json summary() const { return read_json(dir_ / run_ / "summary.json"); }
 
-  /// Runs `scenario` distributed (`swarm launch` on this test's domain, with `options`) into
-  /// `<dir>/launched`; that run directory. The launch must exit 0.
-  fs::path launch(const std::string& scenario, const std::string& options = "") const {
-    const fs::path out = dir_ / "launched";
-    REQUIRE(std::system((bin("swarm") + " launch " + scenario + " " + options + " --domain " +
-                         domain() + " --out " + out.string() + " >/dev/null 2>&1").c_str()) == 0);
+  /// Runs `scenario` distributed (`swarm launch` on this test's domain, with `options`, through
+  /// the shell) into `<dir>/<run>`; that run directory. The launch must exit 0. It runs in a
+  /// process group of its own (start_group), stopped whole when the test ends.
+  fs::path launch(const std::string& scenario, const std::string& options = "",
+                  const std::string& run = "launched") {
+    const fs::path out = dir_ / run;
+    const pid_t pid = start_group(run, {"/bin/sh", "-c", "exec " + bin("swarm") + " launch " +
+                                                                  scenario + " " + options +
+                                                                  " --domain " + domain() +
+                                                                  " --out " + out.string()});
+    REQUIRE(wait(pid, 3600) == 0);
     return out;
   }
 
@@ -202,6 +229,7 @@ class Processes {
   int domain_;
   fs::path dir_;
   std::map<pid_t, std::string> pids_;
+  std::vector<pid_t> groups_;  // process groups of ours (start_group), by their leader's pid
   std::vector<std::string> prefix_;
   pid_t world_ = 0;
   std::string run_ = "run", world_log_ = "world.log";

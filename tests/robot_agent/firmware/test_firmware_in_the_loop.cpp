@@ -1,7 +1,8 @@
 // A robot's firmware in the loop: robot_firmware (host build, and the armhf build under
 // qemu-arm) through robot_gateway over a pseudo-terminal takes one robot's place in a
-// distributed run. Each test on its own DDS domain (53-57), loopback only; every process a test
-// starts is stopped by pid when it ends.
+// distributed run. Each test on its own DDS domain (52-57, and 23-24 for two launches at once),
+// loopback only; every process a test starts is stopped by pid (a launch: by its process group)
+// when it ends.
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -33,6 +34,23 @@ long tick_in_log(const std::string& log, const std::string& text, std::size_t fr
 
 const std::string kScenarioExtra = "comm: {collisions: probabilistic}\n";
 
+// The pid of our `program` on DDS domain `domain` (0 if none).
+pid_t pid_on_domain(const std::string& program, const std::string& domain) {
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string pid = entry.path().filename();
+    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(entry.path() / "cmdline");
+    std::string cmd((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (auto& c : cmd) c = c == '\0' ? ' ' : c;
+    const std::string argv0 = cmd.substr(0, cmd.find(' '));
+    if (fs::path(argv0).filename() == program &&
+        cmd.find(" --domain " + domain + " ") != std::string::npos) {
+      return static_cast<pid_t>(std::stol(pid));
+    }
+  }
+  return 0;
+}
+
 }  // namespace
 
 TEST_CASE("9 robot_agent and robot 3 on robot_firmware through its gateway over a pty are the "
@@ -57,10 +75,7 @@ TEST_CASE("9 robot_agent and robot 3 on robot_firmware through its gateway over 
   // on its own clock. Not the same run (timing decides), but robot 3 drives all along.
   const std::string rt = p.write("realtime.yaml",
                                  small_scenario(4, 3.0, "clock: {mode: realtime, speed: 2}\n"));
-  const fs::path out = p.dir() / "realtime";
-  REQUIRE(std::system((bin("swarm") + " launch " + rt + " --firmware 3=" + bin("robot_firmware") +
-                       " --domain " + p.domain() + " --out " + out.string() + " >/dev/null 2>&1")
-                          .c_str()) == 0);
+  const fs::path out = p.launch(rt, "--firmware 3=" + bin("robot_firmware"), "realtime");
   INFO(firmware_logs(out, 3));
   const auto r = read_json(out / "summary.json");
   CHECK(r["ticks"] == 30);
@@ -227,4 +242,43 @@ TEST_CASE("a firmware whose hello does not match the run is refused, with the re
     CHECK(slurp(p.dir() / ("firmware-" + name + ".out")).find("refused by the gateway: " + c.reason) !=
           std::string::npos);
   }
+}
+
+TEST_CASE("two launches on one machine never cross: one's gateway killed, the other's run is still "
+          "swarm run's",
+          "[distributed][firmware][faults]") {
+  // Launch A (domain 23) runs robot 3 on firmware; its gateway is killed; launch B (domain 24)
+  // then starts robot 3 on firmware too, its gateway taking a new pseudo-terminal, most likely
+  // the /dev/pts number A's gateway had. A's orphaned firmware must not reach B's gateway.
+  Processes a(23), b(24);
+  const std::string long_run = a.write("a.yaml", small_scenario(4, 600.0, kScenarioExtra));
+  const std::string sc = b.write("b.yaml", small_scenario(4, 20.0, kScenarioExtra));
+  const fs::path in_process = b.run_in_process(sc);
+  const fs::path a_out = a.dir() / "launched";
+  const pid_t launch_a = a.start_group(
+      "launch-a", {bin("swarm"), "launch", long_run, "--firmware", "3=" + bin("robot_firmware"),
+                   "--domain", a.domain(), "--out", a_out.string()});
+  const auto a_tick = [&] {
+    std::ifstream in(a_out / "status.json");
+    const auto s = nlohmann::json::parse(in, nullptr, false);
+    return s.is_object() && s.value("phase", "") == "running" ? s.value("tick", -1L) : -1L;
+  };
+  for (int i = 0; i < 6000 && a_tick() < 50; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  INFO(firmware_logs(a_out, 3));
+  REQUIRE(a_tick() >= 50);
+  const pid_t gateway_a = pid_on_domain("robot_gateway", a.domain());
+  REQUIRE(gateway_a > 0);
+  REQUIRE(kill(gateway_a, SIGKILL) == 0);
+  const fs::path b_out = b.launch(sc, "--firmware 3=" + bin("robot_firmware"));
+  INFO(firmware_logs(b_out, 3));
+  check_same_run(in_process, b_out);
+  CHECK(read_json(b_out / "summary.json")["robots_rejoined"].empty());
+  CHECK(slurp(b_out / "logs" / "robot_firmware_3.out").find("run finished after 200 steps") !=
+        std::string::npos);
+  CHECK(slurp(b_out / "logs" / "robot_gateway_3.log").find("two firmwares") == std::string::npos);
+  // A's firmware gave up at once when its gateway went; A is stopped with its process group.
+  CHECK(slurp(a_out / "logs" / "robot_firmware_3.out").find("giving up") != std::string::npos);
+  (void)launch_a;
 }
