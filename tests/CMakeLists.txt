@@ -56,7 +56,8 @@ swarm_add_link_check(robot_firmware "robot_firmware: links neither Fast DDS, Box
   "(fastrtps|fastcdr|fastdds|box2d|yaml)"
   "(eprosima::|(^|[^A-Za-z0-9_])b2[A-Z_]|YAML::)")
 
-# Firmware in the loop: the distributed processes, robot_gateway and robot_firmware (domains 52-57).
+# Firmware in the loop: the distributed processes, robot_gateway and robot_firmware (domains 52-57;
+# 23-24: two launches at once).
 add_dependencies(test_firmware_in_the_loop swarm world_server comm_bridge robot_agent robot_gateway
   robot_firmware)
 target_include_directories(test_firmware_in_the_loop PRIVATE ${PROJECT_SOURCE_DIR}/idl/include
@@ -80,7 +81,8 @@ find_package(CLI11 REQUIRED)
 add_executable(impostor support/impostor.cpp)
 target_link_libraries(impostor PRIVATE swarm::idl CLI11::CLI11 swarm_warnings)
 add_dependencies(test_distributed impostor)
-# DDS Security: secured launches and intruders (domains 49, 50); deploy/make_security.sh.
+# DDS Security: secured launches, refused credentials and intruders (domains 49, 50, 25);
+# deploy/make_security.sh.
 add_dependencies(test_security swarm world_server comm_bridge robot_agent impostor)
 target_include_directories(test_security PRIVATE ${PROJECT_SOURCE_DIR}/idl/include)
 # The multi-host test runs the same processes in two network namespaces of its own.
