@@ -81,8 +81,8 @@ TEST_CASE("a command's payload is laid out as docs/firmware.md says", "[wire][la
 
 TEST_CASE("hello, config, ready and bye payloads are laid out as docs/firmware.md says",
           "[wire][layout]") {
-  CHECK(payload(Hello{3, "epuck", "rw", 0x1122334455667788ull, 9}) ==
-        Bytes().u32(3).str8("epuck").str8("rw").u64(0x1122334455667788ull).u64(9).b);
+  CHECK(payload(Hello{3, "epuck", "rw", 0x1122334455667788ull, 9, 10}) ==
+        Bytes().u32(3).str8("epuck").str8("rw").u64(0x1122334455667788ull).u64(9).u64(10).b);
 
   const Config c{1, 2, "rw", "{}", 3, 4, 0.1, true, 2.0, default_robot_spec(RobotKind::kEpuck),
                  Vec2(-1.0, 0.5), {Vec2(1.0, 2.0)}};

@@ -140,12 +140,13 @@ TEST_CASE("every field of a command and its telemetry survives DDS and the wire"
 }
 
 TEST_CASE("every field of the wire's hello, config, ready and bye survives the wire", "[fields]") {
-  const wire::Hello hello = wire_round_trip(wire::Hello{51, "epuck", "nss_naming", 52, 53});
+  const wire::Hello hello = wire_round_trip(wire::Hello{51, "epuck", "nss_naming", 52, 53, 54});
   CHECK(hello.robot_id == 51);
   CHECK(hello.robot_kind == "epuck");
   CHECK(hello.controller == "nss_naming");
   CHECK(hello.params_hash == 52);
   CHECK(hello.firmware_session == 53);
+  CHECK(hello.link_nonce == 54);
 
   const wire::Config c{61, 62, "nss_foraging", R"({"p":63})", 64, 65, 66.0, true, 67.0,
                        RobotSpec{RobotKind::kEpuck, 68.0, 69.0, 70.0, 71.0, 72.0, 73, 74.0, 75.0,
