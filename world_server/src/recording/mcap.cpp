@@ -135,6 +135,28 @@ class Cursor {
   const std::function<void(const std::string&)>& fail_;
 };
 
+// What the zstd frames of `data` state they decompress to together: ZSTD_CONTENTSIZE_UNKNOWN
+// when a frame does not say, ZSTD_CONTENTSIZE_ERROR when `data` is not a series of frames.
+unsigned long long zstd_content_size(std::string_view data) {
+  unsigned long long total = 0;
+  bool known = true;
+  while (!data.empty()) {
+    const unsigned long long n = ZSTD_getFrameContentSize(data.data(), data.size());
+    if (n == ZSTD_CONTENTSIZE_ERROR) return n;
+    if (n == ZSTD_CONTENTSIZE_UNKNOWN) {
+      known = false;
+    } else if (n > kMcapMaxChunkBytes - total) {
+      return kMcapMaxChunkBytes + 1;  // more than any chunk may hold (and no overflow)
+    } else {
+      total += n;
+    }
+    const std::size_t c = ZSTD_findFrameCompressedSize(data.data(), data.size());
+    if (ZSTD_isError(c) || c == 0 || c > data.size()) return ZSTD_CONTENTSIZE_ERROR;
+    data.remove_prefix(c);
+  }
+  return known ? total : ZSTD_CONTENTSIZE_UNKNOWN;
+}
+
 /// Reads a Schema or Channel record (op, then its body in `r`) into the maps; false for any
 /// other record. Both appear in the summary and in the data section alike.
 bool read_definition(std::uint8_t op, Cursor& r, std::map<std::uint16_t, McapSchema>& schemas,
@@ -437,19 +459,24 @@ void McapWriter::close() {
 // ---- Reader -----------------------------------------------------------------------------------
 
 McapReader::McapReader(const std::string& path) : path_(path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw std::runtime_error("cannot read " + path + ": " + std::strerror(errno));
+  // O_NONBLOCK: a FIFO in its place is refused below instead of waiting for a writer.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw McapError("cannot read " + path + ": " + std::strerror(errno));
   struct stat st {};
   if (::fstat(fd, &st) != 0) {
     ::close(fd);
-    throw std::runtime_error("cannot read " + path + ": " + std::strerror(errno));
+    throw McapError("cannot read " + path + ": " + std::strerror(errno));
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw McapError("cannot read " + path + ": not a regular file");
   }
   size_ = static_cast<std::size_t>(st.st_size);
   if (size_ > 0) {
     void* m = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
     if (m == MAP_FAILED) {
       ::close(fd);
-      throw std::runtime_error("cannot map " + path + ": " + std::strerror(errno));
+      throw McapError("cannot map " + path + ": " + std::strerror(errno));
     }
     data_ = static_cast<const unsigned char*>(m);
   }
@@ -530,7 +557,7 @@ McapReader::~McapReader() {
 }
 
 void McapReader::fail(const std::string& what) const {
-  throw std::runtime_error(path_ + ": " + what);
+  throw McapError(path_ + ": " + what);
 }
 
 const McapMetadata* McapReader::metadata(const std::string& name) const {
@@ -549,6 +576,7 @@ void McapReader::for_each_message(
   c.u8();
   c.bytes64();  // the header
   const bool had_metadata = !metadata_.empty();
+  decompressed_ = 0;
   std::uint32_t crc = crc32_update(0, all.substr(0, size_ - kMagicSize - c.left()));
   while (!c.done()) {
     const std::size_t at = size_ - kMagicSize - c.left();
@@ -570,10 +598,33 @@ void McapReader::for_each_message(
       const std::uint32_t uncompressed_crc = k.u32();
       const std::string compression(k.string());
       const std::string_view records = k.bytes64();
+      // The stated size is checked before anything is allocated for it: against the cap, what
+      // the file's chunks may decompress to together, and the zstd frame's own statement.
+      if (uncompressed_size > kMcapMaxChunkBytes) {
+        fail("a chunk at byte " + std::to_string(at) + " states " + std::to_string(uncompressed_size) +
+             " bytes uncompressed, more than the " + std::to_string(kMcapMaxChunkBytes >> 20) +
+             " MiB a chunk may hold (docs/recordings.md)");
+      }
+      decompressed_ += uncompressed_size;
+      if (decompressed_ > kMcapMaxExpansion * size_) {
+        fail("its chunks state " + std::to_string(decompressed_) + " bytes uncompressed by byte " +
+             std::to_string(at) + ", more than " + std::to_string(kMcapMaxExpansion) +
+             " times the file's " + std::to_string(size_) + " bytes (docs/recordings.md)");
+      }
       std::string_view plain;
       if (compression.empty()) {
+        if (records.size() != uncompressed_size) {
+          fail("an uncompressed chunk at byte " + std::to_string(at) + " holds " +
+               std::to_string(records.size()) + " bytes but states " + std::to_string(uncompressed_size));
+        }
         plain = records;
       } else if (compression == "zstd") {
+        const unsigned long long framed = zstd_content_size(records);
+        if (framed == ZSTD_CONTENTSIZE_ERROR) fail("a zstd chunk at byte " + std::to_string(at) + " is not zstd data");
+        if (framed != ZSTD_CONTENTSIZE_UNKNOWN && framed != uncompressed_size) {
+          fail("a zstd chunk at byte " + std::to_string(at) + " states " + std::to_string(uncompressed_size) +
+               " bytes uncompressed but its zstd frame " + std::to_string(framed));
+        }
         scratch_.resize(uncompressed_size);
         const std::size_t n = ZSTD_decompressDCtx(static_cast<ZSTD_DCtx*>(zstd_), scratch_.data(),
                                                   scratch_.size(), records.data(), records.size());

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 
 namespace swarm {
@@ -217,6 +218,74 @@ nlohmann::json telemetry_json(const TelemetrySpec& spec) {
           {"lists", values(spec.lists)}};
 }
 
+// A recording's content that is not what the format says: the reader adds where it was.
+struct BadContent : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The text of a swarm.run value as a whole number in [0, max].
+std::uint64_t whole_text(const std::string& key, const std::string& text, std::uint64_t max) {
+  std::uint64_t v = 0;
+  const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || r.ec != std::errc() || r.ptr != text.data() + text.size() || v > max) {
+    throw BadContent(key + " is '" + text + "', not a whole number from 0 to " + std::to_string(max));
+  }
+  return v;
+}
+
+// A JSON value as a whole number of type T (no fraction, in T's range): a cast of any other
+// number would be undefined.
+template <typename T>
+T whole(const nlohmann::json& v, const char* what) {
+  if (v.is_number_unsigned()) {
+    const std::uint64_t u = v.get<std::uint64_t>();
+    if (u <= static_cast<std::uint64_t>(std::numeric_limits<T>::max())) return static_cast<T>(u);
+  } else if (v.is_number_integer()) {
+    const std::int64_t s = v.get<std::int64_t>();
+    if (s >= static_cast<std::int64_t>(std::numeric_limits<T>::min()) &&
+        (s < 0 || static_cast<std::uint64_t>(s) <= static_cast<std::uint64_t>(std::numeric_limits<T>::max()))) {
+      return static_cast<T>(s);
+    }
+  }
+  throw BadContent(std::string(what) + " is " + v.dump().substr(0, 40) + ", not a whole number from " +
+                   std::to_string(std::numeric_limits<T>::min()) + " to " +
+                   std::to_string(std::numeric_limits<T>::max()));
+}
+
+// A finite JSON number, at most `max` in magnitude (coordinates: what a float holds, which the
+// viewer keeps of them).
+double finite(const nlohmann::json& v, const char* what,
+              double max = std::numeric_limits<double>::max()) {
+  if (v.is_number()) {
+    const double d = v.get<double>();
+    if (std::isfinite(d) && std::abs(d) <= max) return d;
+  }
+  throw BadContent(std::string(what) + " is " + v.dump().substr(0, 40) + ", not a finite number" +
+                   (max < std::numeric_limits<double>::max() ? " a float holds" : ""));
+}
+constexpr double kFloatMax = static_cast<double>(std::numeric_limits<float>::max());
+
+// Element `i` of the array `a` (checked: the arrays of a message must be as long as each other).
+const nlohmann::json& element(const nlohmann::json& a, std::size_t i, const char* what) {
+  if (!a.is_array() || i >= a.size()) {
+    throw BadContent(std::string(what) + " has " + (a.is_array() ? std::to_string(a.size()) : "no") +
+                     " entries where " + std::to_string(i + 1) + " were needed");
+  }
+  return a[i];
+}
+
+// The array `key` of `j`, at most `max` long.
+const nlohmann::json& array(const nlohmann::json& j, const char* key, std::size_t max,
+                            const char* of_what) {
+  const nlohmann::json& a = j.at(key);
+  if (!a.is_array()) throw BadContent(std::string(key) + " is not an array");
+  if (a.size() > max) {
+    throw BadContent(std::string(key) + " has " + std::to_string(a.size()) + " entries, more than the " +
+                     std::to_string(max) + " " + of_what);
+  }
+  return a;
+}
+
 TelemetrySpec telemetry_from_json(const nlohmann::json& j) {
   TelemetrySpec spec;
   spec.states = j.at("states").get<std::vector<std::string>>();
@@ -228,7 +297,7 @@ TelemetrySpec telemetry_from_json(const nlohmann::json& j) {
       s.name = v.at("name").get<std::string>();
       s.min = v.at("min").get<double>();
       s.max = v.at("max").get<double>();
-      s.max_length = v.at("max_length").get<std::size_t>();
+      s.max_length = whole<std::size_t>(v.at("max_length"), "max_length");
       s.unit = v.at("unit").get<std::string>();
       s.meaning = v.at("meaning").get<std::string>();
       vs.push_back(std::move(s));
@@ -456,25 +525,41 @@ void RecordingWriter::write_metrics(Tick t, const std::vector<std::string_view>&
 
 RecordingReader::RecordingReader(const std::string& path) : mcap_(path), mcap_path_(path) {
   const McapMetadata* run = mcap_.metadata("swarm.run");
-  if (!run) throw std::runtime_error(path + ": not a swarmsim recording (no swarm.run metadata)");
+  if (!run) throw McapError(path + ": not a swarmsim recording (no swarm.run metadata)");
+  const auto& v = run->values;
+  const auto value = [&](const char* key) -> const std::string& {
+    const auto it = v.find(key);
+    if (it == v.end()) throw BadContent(std::string("it has no '") + key + "'");
+    return it->second;
+  };
   try {
-    const auto& v = run->values;
-    const int version = std::stoi(v.at("format_version"));
+    const std::uint64_t version = whole_text("format_version", value("format_version"), 1u << 30);
     if (version != kRecordingFormatVersion) {
-      throw std::runtime_error("recording format version " + std::to_string(version) +
-                               "; this build reads version " +
-                               std::to_string(kRecordingFormatVersion));
+      throw BadContent("recording format version " + std::to_string(version) +
+                       "; this build reads version " + std::to_string(kRecordingFormatVersion));
     }
-    info_.seed = std::stoull(v.at("seed"));
-    info_.dt_s = std::stod(v.at("dt_s"));
-    info_.robots = std::stoul(v.at("robots"));
-    info_.controller = v.at("controller");
-    info_.telemetry = telemetry_from_json(nlohmann::json::parse(v.at("telemetry")));
-    info_.metric_columns =
-        nlohmann::json::parse(v.at("metric_columns")).get<std::vector<std::string>>();
-    info_.scenario_yaml = v.at("scenario_yaml");
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": bad swarm.run metadata: " + e.what());
+    info_.seed = whole_text("seed", value("seed"), std::numeric_limits<std::uint64_t>::max());
+    const std::string& dt = value("dt_s");
+    const auto r = std::from_chars(dt.data(), dt.data() + dt.size(), info_.dt_s);
+    if (dt.empty() || r.ec != std::errc() || r.ptr != dt.data() + dt.size() ||
+        !std::isfinite(info_.dt_s) || info_.dt_s <= 0) {
+      throw BadContent("dt_s is '" + dt + "', not a positive number");
+    }
+    info_.robots = whole_text("robots", value("robots"), kRecordingMaxRobots);
+    info_.controller = value("controller");
+    const auto parse = [&](const char* key) {
+      try {
+        return nlohmann::json::parse(value(key));
+      } catch (const nlohmann::json::exception& e) {
+        throw BadContent(std::string(key) + " is not JSON: " + e.what());
+      }
+    };
+    info_.telemetry = telemetry_from_json(parse("telemetry"));
+    if (const std::string p = info_.telemetry.problem(); !p.empty()) throw BadContent("telemetry: " + p);
+    info_.metric_columns = parse("metric_columns").get<std::vector<std::string>>();
+    info_.scenario_yaml = value("scenario_yaml");
+  } catch (const std::exception& e) {  // ours, nlohmann's type errors
+    throw McapError(path + ": bad swarm.run metadata: " + e.what());
   }
 }
 
@@ -490,96 +575,117 @@ std::uint64_t RecordingReader::message_count(const std::string& topic) const {
 void RecordingReader::for_each_tick(const std::function<void(const RecordedTick&)>& fn) {
   RecordedTick tick;
   bool open = false;
-  const auto numbers = [](const nlohmann::json& a, auto&& set) {
-    for (std::size_t i = 0; i < a.size(); ++i) set(i, a[i]);
-  };
-  mcap_.for_each_message([&](const McapChannel& ch, const McapMessage& m) {
-    if (ch.message_encoding != "json") return;
-    const nlohmann::json j = nlohmann::json::parse(m.data.begin(), m.data.end());
-    const Tick t = j.at("tick").get<Tick>();
+  const std::size_t robots = info_.robots;
+  const char* const kOfRobots = "robots the run has";
+  const auto read = [&](const McapChannel& ch, const nlohmann::json& j) {
+    const Tick t = whole<Tick>(j.at("tick"), "tick");
     if (open && t != tick.tick) {
       fn(tick);
       tick = RecordedTick{};
     }
     open = true;
     tick.tick = t;
-    tick.time_s = j.at("time_s").get<double>();
+    tick.time_s = finite(j.at("time_s"), "time_s");
     // Arrays listed in "f32" hold float32 values: each reads back rounded to float32.
-    const auto exact = [&j](const char* key) {
+    const auto exact = [&j](const char* key, std::size_t max, const char* of_what) {
       const auto f32 = j.find("f32");
-      const bool is_f32 = f32 != j.end() && std::find(f32->begin(), f32->end(), key) != f32->end();
-      const nlohmann::json& a = j.at(key);
+      const bool is_f32 = f32 != j.end() && f32->is_array() &&
+                          std::find(f32->begin(), f32->end(), key) != f32->end();
+      const nlohmann::json& a = array(j, key, max, of_what);
       std::vector<double> v(a.size());
       for (std::size_t i = 0; i < a.size(); ++i) {
-        v[i] = a[i].get<double>();
+        v[i] = finite(a[i], key, kFloatMax);
         if (is_f32) v[i] = static_cast<double>(static_cast<float>(v[i]));
       }
       return v;
     };
     if (ch.topic == "/poses") {
-      const std::vector<double> x = exact("x_m"), y = exact("y_m"), th = exact("theta_rad");
-      if (y.size() != x.size() || th.size() != x.size()) throw std::runtime_error(mcap_path_ + ": /poses arrays of different lengths");
+      const std::vector<double> x = exact("x_m", robots, kOfRobots), y = exact("y_m", robots, kOfRobots),
+                                th = exact("theta_rad", robots, kOfRobots);
+      if (y.size() != x.size() || th.size() != x.size()) throw BadContent("arrays of different lengths");
       tick.poses.resize(x.size());
       for (std::size_t i = 0; i < x.size(); ++i) tick.poses[i] = Pose{x[i], y[i], th[i]};
     } else if (ch.topic == "/states") {
-      const auto& state = j.at("state");
+      const auto& state = array(j, "state", robots, kOfRobots);
       tick.telemetry.assign(state.size(), Telemetry{});
-      numbers(state, [&](std::size_t i, const nlohmann::json& v) { tick.telemetry[i].state = v.get<std::uint16_t>(); });
-      tick.carrying = j.at("carrying").get<std::vector<std::uint8_t>>();
+      for (std::size_t i = 0; i < state.size(); ++i) {
+        tick.telemetry[i].state = whole<std::uint16_t>(state[i], "state");
+      }
+      const auto& carrying = array(j, "carrying", robots, kOfRobots);
+      tick.carrying.resize(carrying.size());
+      for (std::size_t i = 0; i < carrying.size(); ++i) {
+        tick.carrying[i] = whole<std::uint8_t>(carrying[i], "carrying") != 0;
+      }
       if (j.contains("odometry")) {
         const auto& o = j["odometry"];
-        for (std::size_t i = 0; i < tick.telemetry.size() && i < o.at("x_m").size(); ++i) {
-          if (o["x_m"][i].is_null()) continue;
+        const auto& ox = o.at("x_m");
+        for (std::size_t i = 0; i < tick.telemetry.size() && ox.is_array() && i < ox.size(); ++i) {
+          if (ox[i].is_null()) continue;
           tick.telemetry[i].has_odometry = true;
-          tick.telemetry[i].odometry_pose = Pose{o["x_m"][i].get<double>(), o["y_m"][i].get<double>(),
-                                                 o["theta_rad"][i].get<double>()};
+          tick.telemetry[i].odometry_pose =
+              Pose{finite(ox[i], "odometry.x_m", kFloatMax),
+                   finite(element(o.at("y_m"), i, "odometry.y_m"), "odometry.y_m", kFloatMax),
+                   finite(element(o.at("theta_rad"), i, "odometry.theta_rad"), "odometry.theta_rad", kFloatMax)};
         }
       }
       for (const TelemetryValueSpec& spec : info_.telemetry.numbers) {
         const auto& a = j.at("numbers").at(spec.name);
-        for (std::size_t i = 0; i < tick.telemetry.size() && i < a.size(); ++i) {
-          if (!a[i].is_null()) tick.telemetry[i].numbers.push_back(a[i].get<double>());
+        for (std::size_t i = 0; i < tick.telemetry.size() && a.is_array() && i < a.size(); ++i) {
+          if (!a[i].is_null()) tick.telemetry[i].numbers.push_back(finite(a[i], spec.name.c_str()));
         }
       }
       for (const TelemetryValueSpec& spec : info_.telemetry.lists) {
         const auto& a = j.at("lists").at(spec.name);
-        for (std::size_t i = 0; i < tick.telemetry.size() && i < a.size(); ++i) {
-          tick.telemetry[i].lists.push_back(a[i].get<std::vector<std::int32_t>>());
+        for (std::size_t i = 0; i < tick.telemetry.size() && a.is_array() && i < a.size(); ++i) {
+          const auto& l = a[i];
+          if (!l.is_array() || l.size() > spec.max_length) {
+            throw BadContent(spec.name + " of robot " + std::to_string(i) + " is not a list of at most " +
+                             std::to_string(spec.max_length) + " elements");
+          }
+          std::vector<std::int32_t> list(l.size());
+          for (std::size_t e = 0; e < l.size(); ++e) list[e] = whole<std::int32_t>(l[e], spec.name.c_str());
+          tick.telemetry[i].lists.push_back(std::move(list));
         }
       }
     } else if (ch.topic == "/items") {
       const auto& id = j.at("id");
-      const std::vector<double> x = exact("x_m"), y = exact("y_m");
-      if (x.size() != id.size() || y.size() != id.size()) throw std::runtime_error(mcap_path_ + ": /items arrays of different lengths");
-      tick.items.resize(id.size());
-      for (std::size_t i = 0; i < id.size(); ++i) {
+      const std::size_t k = id.is_array() ? id.size() : 0;
+      const std::vector<double> x = exact("x_m", k, "ids"), y = exact("y_m", k, "ids");
+      if (x.size() != k || y.size() != k) throw BadContent("arrays of different lengths");
+      tick.items.resize(k);
+      for (std::size_t i = 0; i < k; ++i) {
         Item& it = tick.items[i];
-        it.id = id[i].get<std::uint64_t>();
-        it.source = j["source"][i].get<int>();
+        it.id = whole<std::uint64_t>(id[i], "id");
+        it.source = whole<int>(element(j.at("source"), i, "source"), "source");
         it.position = Vec2(x[i], y[i]);
-        it.carried = j["carried"][i].get<int>() != 0;
-        const long long carrier = j["carrier"][i].get<long long>();
+        it.carried = whole<int>(element(j.at("carried"), i, "carried"), "carried") != 0;
+        const long long carrier = whole<long long>(element(j.at("carrier"), i, "carrier"), "carrier");
+        if (carrier >= static_cast<long long>(robots)) throw BadContent("carrier " + std::to_string(carrier) + " of a run of " + std::to_string(robots) + " robots");
         it.carrier = carrier >= 0 ? static_cast<RobotId>(carrier) : 0;
       }
     } else if (ch.topic == "/deliveries") {
       tick.has_deliveries = true;
-      tick.deliveries.inbox.assign(info_.robots, {});
+      tick.deliveries.inbox.assign(robots, {});
       const auto& receiver = j.at("receiver");
-      for (std::size_t i = 0; i < receiver.size(); ++i) {
-        const std::size_t r = receiver[i].get<std::size_t>();
-        if (r >= tick.deliveries.inbox.size()) tick.deliveries.inbox.resize(r + 1);
+      for (std::size_t i = 0; receiver.is_array() && i < receiver.size(); ++i) {
+        const std::size_t r = whole<std::size_t>(receiver[i], "receiver");
+        const RobotId sender = whole<RobotId>(element(j.at("sender"), i, "sender"), "sender");
+        if (r >= robots || sender >= robots) {
+          throw BadContent("a message from robot " + std::to_string(sender) + " to robot " +
+                           std::to_string(r) + " in a run of " + std::to_string(robots) + " robots");
+        }
         ReceivedMessage msg;
-        msg.sender = j["sender"][i].get<RobotId>();
-        msg.range_m = j["range_m"][i].get<double>();
-        msg.bearing_rad = j["bearing_rad"][i].get<double>();
-        const std::string hex = j["payload"][i].get<std::string>();
-        if (hex.size() % 2) throw std::runtime_error(mcap_path_ + ": a /deliveries payload of odd length");
+        msg.sender = sender;
+        msg.range_m = finite(element(j.at("range_m"), i, "range_m"), "range_m");
+        msg.bearing_rad = finite(element(j.at("bearing_rad"), i, "bearing_rad"), "bearing_rad");
+        const std::string hex = element(j.at("payload"), i, "payload").get<std::string>();
+        if (hex.size() % 2) throw BadContent("a payload of odd length");
         msg.payload.resize(hex.size() / 2);
         for (std::size_t b = 0; b < msg.payload.size(); ++b) {
           unsigned v = 0;
           const auto parsed = std::from_chars(hex.data() + 2 * b, hex.data() + 2 * b + 2, v, 16);
           if (parsed.ec != std::errc() || parsed.ptr != hex.data() + 2 * b + 2) {
-            throw std::runtime_error(mcap_path_ + ": a /deliveries payload that is not hex");
+            throw BadContent("a payload that is not hex");
           }
           msg.payload[b] = static_cast<std::uint8_t>(v);
         }
@@ -588,15 +694,41 @@ void RecordingReader::for_each_tick(const std::function<void(const RecordedTick&
       if (j.contains("stats")) {
         const auto& s = j["stats"];
         CommStats& c = tick.deliveries.stats;
-        c.sent = s.value("sent", std::uint64_t{0});
-        c.rejected_oversize = s.value("rejected_oversize", std::uint64_t{0});
-        c.delivered = s.value("delivered", std::uint64_t{0});
-        c.occluded = s.value("occluded", std::uint64_t{0});
-        c.collided = s.value("collided", std::uint64_t{0});
-        c.dropped = s.value("dropped", std::uint64_t{0});
+        const auto count = [&s](const char* key) {
+          return s.contains(key) ? whole<std::uint64_t>(s[key], key) : std::uint64_t{0};
+        };
+        c.sent = count("sent");
+        c.rejected_oversize = count("rejected_oversize");
+        c.delivered = count("delivered");
+        c.occluded = count("occluded");
+        c.collided = count("collided");
+        c.dropped = count("dropped");
       }
     } else if (ch.topic == "/metrics") {
       tick.metrics = j;
+    }
+  };
+  mcap_.for_each_message([&](const McapChannel& ch, const McapMessage& m) {
+    if (ch.message_encoding != "json") return;
+    const auto where = [&] {
+      return mcap_path_ + ": the " + ch.topic + " message at " + std::to_string(m.log_time_ns) + " ns: ";
+    };
+    // What parsing would hold, bounded before parsing: a JSON value costs 16 to 100 bytes.
+    const std::size_t values = static_cast<std::size_t>(std::count_if(
+        m.data.begin(), m.data.end(), [](char c) { return c == ',' || c == '[' || c == '{'; }));
+    if (values > kRecordingMaxMessageValues) {
+      throw McapError(where() + "about " + std::to_string(values) + " JSON values, more than the " +
+                      std::to_string(kRecordingMaxMessageValues) + " a message may hold (docs/recordings.md)");
+    }
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(m.data.begin(), m.data.end());
+      if (!j.is_object()) throw BadContent("not a JSON object");
+      read(ch, j);
+    } catch (const BadContent& e) {
+      throw McapError(where() + e.what());
+    } catch (const nlohmann::json::exception& e) {
+      throw McapError(where() + e.what());
     }
   });
   if (open) fn(tick);

@@ -12,11 +12,20 @@
 #include <cstdio>
 #include <functional>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
 
 namespace swarm {
+
+/// What a reader throws for a file it refuses (missing, unreadable, not MCAP, damaged, lying
+/// about its sizes, not a recording this build reads): the input is wrong, not the machine.
+/// The message names the file and what is wrong.
+class McapError : public std::runtime_error {
+ public:
+  explicit McapError(const std::string& what) : std::runtime_error(what) {}
+};
 
 /// How chunks are compressed: "zstd" (libzstd) or "" (none).
 enum class McapCompression { kNone, kZstd };
@@ -119,10 +128,23 @@ class McapWriter {
   void* zstd_ = nullptr;  // ZSTD_CCtx
 };
 
+/// The most a chunk may state it decompresses to (docs/recordings.md): 64 MiB. Our writer closes
+/// chunks at about 4 MiB (plus the message that crosses it); a chunk stating more is refused
+/// before anything is allocated for it.
+inline constexpr std::uint64_t kMcapMaxChunkBytes = 64ull << 20;
+/// The most the chunks of a file may decompress to together, as a multiple of the file's size
+/// (our recordings decompress to 3 to 6 times their size; one in which no robot ever moved, to
+/// about 560 times): what a reader that keeps everything (the viewer) holds stays proportional
+/// to the file.
+inline constexpr std::uint64_t kMcapMaxExpansion = 1000;
+
 /// Reads one MCAP file (mapped into memory). The constructor checks the magic bytes, the
 /// header, the footer and the summary CRC, and reads the summary (schemas, channels,
 /// statistics, metadata) when the file has one; for_each_message() walks the data section.
-/// Throws std::runtime_error naming the file and what is wrong.
+/// Every length read from the file is checked against the bytes it claims before anything is
+/// allocated: records, strings and maps against the bytes left around them, a chunk's
+/// decompressed size against kMcapMaxChunkBytes, its zstd frame and kMcapMaxExpansion.
+/// Throws McapError naming the file and what is wrong.
 class McapReader {
  public:
   /// Opens and checks `path`.
@@ -164,6 +186,7 @@ class McapReader {
   std::map<std::uint16_t, std::uint64_t> counts_;
   std::map<std::string, std::uint64_t> compressions_;
   std::string scratch_;  // a decompressed chunk
+  std::uint64_t decompressed_ = 0;  // bytes the chunks walked so far decompressed to
   void* zstd_ = nullptr;  // ZSTD_DCtx
 };
 

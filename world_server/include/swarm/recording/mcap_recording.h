@@ -30,6 +30,14 @@ namespace swarm {
 /// Version of the channel layout in recording.mcap (the "format_version" metadata key).
 inline constexpr int kRecordingFormatVersion = 1;
 
+/// The most robots a recording's swarm.run may state (the scenario's own limit on
+/// robots.count): a reader sizes each tick's arrays by it.
+inline constexpr std::size_t kRecordingMaxRobots = 100000;
+/// The most JSON values (counted as the commas, brackets and braces of its text) one message
+/// may hold, checked before it is parsed (a parsed value takes 16 to 100 bytes): about
+/// 400 000 deliveries in one tick, or 700 000 robots' poses.
+inline constexpr std::size_t kRecordingMaxMessageValues = std::size_t{1} << 21;
+
 /// The run a recording belongs to: its "swarm.run" metadata record.
 struct RecordingInfo {
   std::string scenario_yaml;                ///< the scenario as resolved (scenario.resolved.yaml)
@@ -83,8 +91,10 @@ class RecordingWriter {
   std::string msg_;  // scratch for one message
 };
 
-/// Reads recording.mcap (ours; any MCAP writer's file with the same channels). Throws
-/// std::runtime_error naming the file and what is wrong.
+/// Reads recording.mcap (ours; any MCAP writer's file with the same channels). Throws McapError
+/// naming the file and what is wrong: a swarm.run value that is missing or out of range, a
+/// message whose fields are missing, of the wrong type, or of more robots than swarm.run says
+/// (arrays of a message are checked against each other and against swarm.run's robot count).
 class RecordingReader {
  public:
   /// Opens `path` and reads its "swarm.run" metadata.
@@ -107,7 +117,10 @@ class RecordingReader {
 /// Writes the CSV recording `swarm run --record-csv` writes (recording.csv,
 /// recording_items.csv, recording_messages.csv, and recording_telemetry.csv when the
 /// controller declares numbers) from the recording at `mcap_path` into `out_dir`, byte for
-/// byte; the paths written.
+/// byte; the paths written. The files are written under temporary names (NAME.partial) and
+/// renamed only once the whole recording was read and written, recording.csv last: on any
+/// error (McapError for the recording, std::runtime_error for the output) nothing of this
+/// export is left in `out_dir` and files of an earlier export stay as they were.
 std::vector<std::string> export_recording_csv(const std::string& mcap_path,
                                               const std::string& out_dir);
 
