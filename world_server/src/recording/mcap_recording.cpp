@@ -738,16 +738,31 @@ void RecordingReader::for_each_tick(const std::function<void(const RecordedTick&
 
 std::vector<std::string> export_recording_csv(const std::string& mcap_path,
                                               const std::string& out_dir) {
+  namespace fs = std::filesystem;
   RecordingReader reader(mcap_path);
   const RecordingInfo& info = reader.info();
   std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
+  const bool existed = fs::exists(out_dir, ec);
+  fs::create_directories(out_dir, ec);
   if (ec) throw std::runtime_error("cannot create " + out_dir + ": " + ec.message());
-  std::vector<std::string> paths;
+  // Until every file is complete they are NAME.partial; on any error (the recording's or the
+  // output's) those go, and so does `out_dir` when this export made it and it is empty.
+  struct Partial {
+    std::vector<std::string> paths;  // final names
+    std::string dir;
+    bool made_dir = false, done = false;
+    ~Partial() {
+      if (done) return;
+      std::error_code e;
+      for (const std::string& p : paths) fs::remove(p + ".partial", e);
+      if (made_dir) fs::remove(dir, e);  // only when empty
+    }
+  } partial{{}, out_dir, !existed};
+  std::vector<std::string>& paths = partial.paths;
   const auto open = [&](const char* name) {
     const std::string p = out_dir + "/" + name;
-    std::ofstream f(p, std::ios::binary);
-    if (!f) throw std::runtime_error("cannot write " + p + ": " + std::strerror(errno));
+    std::ofstream f(p + ".partial", std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error("cannot write " + p + ".partial: " + std::strerror(errno));
     paths.push_back(p);
     return f;
   };
@@ -811,8 +826,14 @@ std::vector<std::string> export_recording_csv(const std::string& mcap_path,
   for (std::ofstream* f : {&robots, &items, &messages, &telemetry}) {
     if (!f->is_open()) continue;
     f->close();
-    if (!*f) throw std::runtime_error("cannot write the CSV recording into " + out_dir);
+    if (!*f) throw std::runtime_error("cannot write the CSV recording into " + out_dir + ": " + std::strerror(errno));
   }
+  // recording.csv (paths[0]) last: a reader that sees it sees the others complete too.
+  for (std::size_t k = paths.size(); k-- > 0;) {
+    fs::rename(paths[k] + ".partial", paths[k], ec);
+    if (ec) throw std::runtime_error("cannot rename " + paths[k] + ".partial: " + ec.message());
+  }
+  partial.done = true;
   return paths;
 }
 
