@@ -1,8 +1,10 @@
 // The viewer's frames from recording.mcap, through the MCAP reader of the run layer
 // (swarm/recording/mcap_recording.h).
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <mutex>
 #include <stdexcept>
 
@@ -27,8 +29,9 @@ class McapRecording : public FrameSource {
     std::vector<std::vector<double>> metric_rows;
     reader.for_each_tick([&](const RecordedTick& t) {
       if (!frames_.empty() && t.tick != frames_.back().tick + 1) {
-        throw std::runtime_error(run_dir + "/recording.mcap: tick " + std::to_string(t.tick) +
-                                 " after tick " + std::to_string(frames_.back().tick));
+        throw McapError(run_dir + "/recording.mcap: tick " + std::to_string(t.tick) +
+                        " after tick " + std::to_string(frames_.back().tick) +
+                        " (the viewer needs every tick, in order)");
       }
       ViewFrame f;
       f.tick = t.tick;
@@ -49,7 +52,10 @@ class McapRecording : public FrameSource {
         f.numbers.assign(n * k, 0.f);
         for (std::size_t r = 0; r < n; ++r) {
           for (std::size_t i = 0; i < k && i < t.telemetry[r].numbers.size(); ++i) {
-            f.numbers[r * k + i] = static_cast<float>(t.telemetry[r].numbers[i]);
+            // Clamped: a float cannot hold every double a controller may report.
+            f.numbers[r * k + i] = static_cast<float>(std::clamp(
+                t.telemetry[r].numbers[i], -static_cast<double>(std::numeric_limits<float>::max()),
+                static_cast<double>(std::numeric_limits<float>::max())));
           }
         }
       }
@@ -72,7 +78,7 @@ class McapRecording : public FrameSource {
       }
       frames_.push_back(std::move(f));
     });
-    if (frames_.empty()) throw std::runtime_error(run_dir + "/recording.mcap has no ticks");
+    if (frames_.empty()) throw McapError(run_dir + "/recording.mcap has no ticks");
     // Unknown state indexes are drawn in a colour of their own, named "?".
     for (const ViewFrame& f : frames_) {
       for (std::uint16_t s : f.state) {

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -61,18 +63,26 @@ class CsvLines {
     return false;
   }
   std::size_t size() const { return cells_.size(); }
-  double number(int col) const {
+  // A finite number a float holds (what the viewer keeps of it); `clamp`: one beyond a float's
+  // range is taken as the float's largest (a telemetry number may be any double).
+  double number(int col, bool clamp = false) const {
     const std::string& c = cell(col);
     char* end = nullptr;
     const double v = std::strtod(c.c_str(), &end);
-    if (c.empty() || *end != '\0') fail(col, "not a number: '" + c + "'");
-    return v;
+    constexpr double kMax = static_cast<double>(std::numeric_limits<float>::max());
+    if (c.empty() || *end != '\0' || (!clamp && !(std::abs(v) <= kMax))) {
+      fail(col, "not a finite number: '" + c + "'");
+    }
+    return std::isnan(v) ? v : std::clamp(v, -kMax, kMax);
   }
-  std::uint64_t integer(int col) const {
+  // A whole number from 0 to `max`.
+  std::uint64_t integer(int col, std::uint64_t max = std::numeric_limits<std::uint64_t>::max()) const {
     const std::string& c = cell(col);
-    char* end = nullptr;
-    const unsigned long long v = std::strtoull(c.c_str(), &end, 10);
-    if (c.empty() || *end != '\0') fail(col, "not a whole number: '" + c + "'");
+    std::uint64_t v = 0;
+    const auto r = std::from_chars(c.data(), c.data() + c.size(), v);
+    if (c.empty() || r.ec != std::errc() || r.ptr != c.data() + c.size() || v > max) {
+      fail(col, "not a whole number from 0 to " + std::to_string(max) + ": '" + c + "'");
+    }
     return v;
   }
   const std::string& cell(int col) const {
@@ -118,13 +128,20 @@ CsvRecording::CsvRecording(const std::string& run_dir) {
     state_index[info_.telemetry.states[i]] = static_cast<std::uint16_t>(i);
   }
 
-  // The frame of `tick`, created (with every robot) on first use; ticks must come in order.
+  // The frame of `tick`, created (with every robot) on first use. A run of n robots has n rows
+  // a tick, so a tick k ticks after the first needs k * n rows before it: frames held stay
+  // proportional to the file, whatever ticks it states.
   Tick first = 0;
+  std::uint64_t rows = 0;
   auto frame_at = [&](Tick tick, const CsvLines& csv, int col) -> ViewFrame* {
     if (frames_.empty()) first = tick;
     if (tick < first) csv.fail(col, "tick before the first tick " + std::to_string(first));
-    const std::size_t k = static_cast<std::size_t>(tick - first);
-    if (k > frames_.size() + 1000000) csv.fail(col, "tick far beyond the last one");
+    const std::uint64_t k = tick - first;
+    if (k > (rows - 1) / std::max<std::size_t>(n, 1)) {
+      csv.fail(col, "tick " + std::to_string(tick) + " after only " + std::to_string(rows - 1) +
+                        " rows (a run of " + std::to_string(n) + " robots has " + std::to_string(n) +
+                        " rows a tick)");
+    }
     while (frames_.size() <= k) {
       ViewFrame f;
       f.tick = first + frames_.size();
@@ -144,6 +161,7 @@ CsvRecording::CsvRecording(const std::string& run_dir) {
               y = csv.column("y_m"), theta = csv.column("theta_rad"), state = csv.column("state"),
               carrying = csv.column("carrying", false);
     while (csv.next()) {
+      ++rows;
       ViewFrame* f = frame_at(csv.integer(tick), csv, tick);
       const std::uint64_t r = csv.integer(robot);
       if (r >= n) csv.fail(robot, "robot " + std::to_string(r) + " of a run of " + std::to_string(n));
@@ -173,7 +191,8 @@ CsvRecording::CsvRecording(const std::string& run_dir) {
       if (!known(t)) continue;
       frames_[t - first].items.push_back({static_cast<float>(csv.number(x)),
                                           static_cast<float>(csv.number(y)),
-                                          static_cast<std::int32_t>(csv.number(source)),
+                                          static_cast<std::int32_t>(csv.integer(
+                                              source, std::numeric_limits<std::int32_t>::max())),
                                           csv.cell(carried) == "1"});
     }
   }
@@ -212,7 +231,7 @@ CsvRecording::CsvRecording(const std::string& run_dir) {
       ViewFrame& f = frames_[t - first];
       if (f.numbers.empty()) f.numbers.assign(n * numbers, 0.f);
       for (std::size_t k = 0; k < numbers; ++k) {
-        f.numbers[r * numbers + k] = static_cast<float>(csv.number(cols[k]));
+        f.numbers[r * numbers + k] = static_cast<float>(csv.number(cols[k], true));
       }
     }
   }
