@@ -2,11 +2,16 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <charconv>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
+#include <map>
+#include <mutex>
 #include <thread>
 
 #include "swarm/idl/participant.h"
@@ -32,20 +37,63 @@ namespace {
 // faster playback skips ticks instead of sending frames no one sees.
 constexpr double kMaxStreamFps = 30.0;
 
+// A query parameter the request gets wrong: answered 400 with the message.
+struct BadQuery : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// `name` as a whole number from 0 (a tick, a row), or `fallback` when absent.
 Tick tick_param(const httplib::Request& req, const char* name, Tick fallback) {
   if (!req.has_param(name)) return fallback;
   const std::string v = req.get_param_value(name);
-  char* end = nullptr;
-  const unsigned long long t = std::strtoull(v.c_str(), &end, 10);
-  return end && *end == '\0' && !v.empty() ? static_cast<Tick>(t) : fallback;
+  Tick t = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), t);
+  if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size()) {
+    throw BadQuery(std::string(name) + "=" + v + ": not a whole number from 0 to " +
+                   std::to_string(std::numeric_limits<Tick>::max()));
+  }
+  return t;
 }
 
-double number_param(const httplib::Request& req, const char* name, double fallback) {
-  if (!req.has_param(name)) return fallback;
-  const std::string v = req.get_param_value(name);
+// `number`: the index of a declared telemetry number, -1 for none (also when absent).
+int number_param(const httplib::Request& req) {
+  if (!req.has_param("number")) return -1;
+  const std::string v = req.get_param_value("number");
+  int k = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), k);
+  if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size() || k < -1) {
+    throw BadQuery("number=" + v + ": not a telemetry number's index (0, 1, ...) or -1 for none");
+  }
+  return k;
+}
+
+// `speed`: a positive multiple of real time, clamped to [0.01, 1000]; 1 when absent.
+double speed_param(const httplib::Request& req) {
+  if (!req.has_param("speed")) return 1.0;
+  const std::string v = req.get_param_value("speed");
   char* end = nullptr;
   const double d = std::strtod(v.c_str(), &end);
-  return end && *end == '\0' && !v.empty() && std::isfinite(d) ? d : fallback;
+  if (v.empty() || *end != '\0' || !std::isfinite(d) || d <= 0) {
+    throw BadQuery("speed=" + v + ": not a positive number (times real time, 0.01 to 1000)");
+  }
+  return std::clamp(d, 0.01, 1000.0);
+}
+
+void json_error(httplib::Response& res, int status, const std::string& what) {
+  res.status = status;
+  res.set_header("Cache-Control", "no-store");
+  res.set_content(nlohmann::json{{"error", what}}.dump(), "application/json");
+}
+
+// `handler` with its BadQuery answered 400.
+httplib::Server::Handler checked(httplib::Server::Handler handler) {
+  return [handler = std::move(handler)](const httplib::Request& req, httplib::Response& res) {
+    try {
+      handler(req, res);
+    } catch (const BadQuery& e) {
+      json_error(res, 400, e.what());
+    }
+  };
 }
 
 bool send_event(httplib::DataSink& sink, const char* event, const std::string& data) {
@@ -76,40 +124,48 @@ class ViewServer::Impl {
       ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
     });
     server_.set_file_extension_and_mimetype_mapping("js", "text/javascript");
+    // Streams hold a worker each while they last: at most kMaxStreams of them, so that
+    // kApiWorkers are always left for the page's files and the API; and an idle keep-alive
+    // connection gives its worker back after a second instead of cpp-httplib's five.
+    server_.new_task_queue = [] { return new httplib::ThreadPool(kMaxStreams + kApiWorkers); };
+    server_.set_keep_alive_timeout(1);
     server_.Get("/api/info", [this](const httplib::Request&, httplib::Response& res) {
       nlohmann::json j = info_json(source_);
       if (status_) j["status"] = status_();
       res.set_header("Cache-Control", "no-store");
       res.set_content(j.dump(), "application/json");
     });
-    server_.Get("/api/frame", [this](const httplib::Request& req, httplib::Response& res) {
+    server_.Get("/api/frame", checked([this](const httplib::Request& req, httplib::Response& res) {
+      const int number = number_param(req);
       const auto info = source_.info();
       const auto ticks = source_.ticks();
-      if (!info || !ticks) {
-        res.status = 404;
-        res.set_content("{\"error\":\"no frame yet\"}", "application/json");
-        return;
-      }
+      if (!info || !ticks) return json_error(res, 404, "no frame yet");
       const auto f = source_.frame(tick_param(req, "tick", ticks->first));
       res.set_header("Cache-Control", "no-store");
-      res.set_content(frame_json(*f, info->scenario.dt_s,
-                                 static_cast<int>(number_param(req, "number", -1))),
-                      "application/json");
-    });
-    server_.Get("/api/timeseries", [this](const httplib::Request& req, httplib::Response& res) {
+      res.set_content(frame_json(*f, info->scenario.dt_s, number), "application/json");
+    }));
+    server_.Get("/api/timeseries", checked([this](const httplib::Request& req, httplib::Response& res) {
+      const Tick from = tick_param(req, "from", 0);
       res.set_header("Cache-Control", "no-store");
       res.set_content(
-          timeseries_json(source_.timeseries(), static_cast<std::size_t>(tick_param(req, "from", 0)))
+          timeseries_json(source_.timeseries(),
+                          static_cast<std::size_t>(std::min<Tick>(from, std::numeric_limits<std::size_t>::max())))
               .dump(),
           "application/json");
-    });
-    server_.Get("/api/stream", [this](const httplib::Request& req, httplib::Response& res) {
+    }));
+    server_.Get("/api/stream", checked([this](const httplib::Request& req, httplib::Response& res) {
       const Tick from = tick_param(req, "from", 0);
-      const double speed = std::clamp(number_param(req, "speed", 1.0), 0.01, 1000.0);
-      const int number = static_cast<int>(number_param(req, "number", -1));
+      const double speed = speed_param(req);
+      const int number = number_param(req);
+      const std::string client = req.remote_addr;
+      if (const std::string full = take_stream(client); !full.empty()) {
+        res.set_header("Retry-After", "5");
+        return json_error(res, 503, full);
+      }
       res.set_header("Cache-Control", "no-store");
       res.set_chunked_content_provider(
-          "text/event-stream", [this, from, speed, number](std::size_t, httplib::DataSink& sink) {
+          "text/event-stream",
+          [this, from, speed, number](std::size_t, httplib::DataSink& sink) {
             if (source_.live()) {
               stream_live(sink, number);
             } else {
@@ -117,8 +173,9 @@ class ViewServer::Impl {
             }
             sink.done();
             return true;
-          });
-    });
+          },
+          [this, client](bool) { give_stream(client); });  // however the stream ended
+    }));
     port_ = port > 0 ? (server_.bind_to_port(host, port) ? port : -1) : server_.bind_to_any_port(host);
     if (port_ <= 0) {
       throw std::runtime_error("cannot listen on " + host + ":" + std::to_string(port) +
@@ -126,6 +183,36 @@ class ViewServer::Impl {
                                            "for a free one)"
                                          : ""));
     }
+  }
+
+  // A stream's place for `client`: "" when taken, else why there is none (answered 503).
+  std::string take_stream(const std::string& client) {
+    const std::lock_guard<std::mutex> lock(streams_mutex_);
+    if (streams_ >= kMaxStreams) {
+      return "the viewer serves at most " + std::to_string(kMaxStreams) +
+             " streams at once and all are open: close a page (or wait for a replay to end)";
+    }
+    std::size_t& mine = client_streams_[client];
+    if (mine >= kMaxStreamsPerClient) {
+      return "the viewer serves at most " + std::to_string(kMaxStreamsPerClient) +
+             " streams at once to one address (" + client + "), and it has them all open";
+    }
+    ++mine;
+    ++streams_;
+    return "";
+  }
+
+  void give_stream(const std::string& client) {
+    const std::lock_guard<std::mutex> lock(streams_mutex_);
+    --streams_;
+    const auto it = client_streams_.find(client);
+    if (it != client_streams_.end() && --it->second == 0) client_streams_.erase(it);
+  }
+
+  // Waits `d` or until stop(); false when stopping.
+  bool pause(std::chrono::duration<double> d) {
+    std::unique_lock<std::mutex> lock(stop_mutex_);
+    return !stop_cv_.wait_for(lock, d, [this] { return stopping_.load(); });
   }
 
   // Replay: the frames from `from` at `speed` times real time until the last, then `end`.
@@ -139,6 +226,7 @@ class ViewServer::Impl {
     const auto period = std::chrono::duration<double>(std::max(1.0 / kMaxStreamFps, dt / speed));
     Tick sent = start;
     bool first = true;
+    auto last_write = Clock::now();
     while (!stopping_ && sink.is_writable()) {
       const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
       const Tick t = std::min<Tick>(ticks->second, start + static_cast<Tick>(elapsed * speed / dt));
@@ -146,12 +234,20 @@ class ViewServer::Impl {
         if (!send_event(sink, "frame", frame_json(*source_.frame(t), dt, number))) return;
         sent = t;
         first = false;
+        last_write = Clock::now();
       }
       if (t >= ticks->second) {
         send_event(sink, "end", "{\"tick\":" + std::to_string(t) + "}");
         return;
       }
-      std::this_thread::sleep_for(period);
+      // A slow replay says it is alive once a second, as a live stream does: a page that went
+      // away is noticed within a second and its stream's place freed.
+      if (Clock::now() - last_write >= std::chrono::seconds(1)) {
+        static const char kKeepAlive[] = ": keep-alive\n\n";
+        if (!sink.write(kKeepAlive, sizeof kKeepAlive - 1)) return;
+        last_write = Clock::now();
+      }
+      if (!pause(std::min<std::chrono::duration<double>>(period, std::chrono::seconds(1)))) return;
     }
   }
 
@@ -198,7 +294,7 @@ class ViewServer::Impl {
         if (!sink.write(kKeepAlive, sizeof kKeepAlive - 1)) return;
         last_write = Clock::now();
       }
-      std::this_thread::sleep_for(std::chrono::duration<double>(1.0 / kMaxStreamFps));
+      if (!pause(std::chrono::duration<double>(1.0 / kMaxStreamFps))) return;
     }
   }
 
@@ -207,6 +303,11 @@ class ViewServer::Impl {
   httplib::Server server_;
   int port_ = -1;
   std::atomic<bool> stopping_{false};
+  std::mutex stop_mutex_;
+  std::condition_variable stop_cv_;
+  std::mutex streams_mutex_;
+  std::size_t streams_ = 0;                                 // open streams
+  std::map<std::string, std::size_t> client_streams_;     // open streams by client address
 };
 
 ViewServer::ViewServer(const FrameSource& source, const std::string& web, const std::string& host,
@@ -220,7 +321,11 @@ int ViewServer::port() const { return impl_->port_; }
 void ViewServer::serve() { impl_->server_.listen_after_bind(); }
 
 void ViewServer::stop() {
-  impl_->stopping_ = true;
+  {
+    const std::lock_guard<std::mutex> lock(impl_->stop_mutex_);
+    impl_->stopping_ = true;
+  }
+  impl_->stop_cv_.notify_all();
   impl_->server_.stop();
 }
 
@@ -228,6 +333,9 @@ void ViewServer::stop() {
 
 namespace {
 std::atomic<bool> g_stop{false};
+// The codes of every command (README.md, "Exit codes"): a run directory or recording that
+// cannot be read is refused input, as `swarm export` refuses it.
+constexpr int kExitBadInput = 2;
 }
 
 void ViewCommand::add_to(CLI::App& app) {
@@ -255,7 +363,7 @@ std::optional<int> ViewCommand::run() {
   if (live_ == !run_dir_.empty()) {
     std::fprintf(stderr, "swarm view: give a run directory to replay, or --live to follow a "
                          "distributed run (not both)\n");
-    return 2;
+    return kExitBadInput;
   }
   std::unique_ptr<FrameSource> source;
   std::unique_ptr<LiveFrames> live_frames;
@@ -271,7 +379,7 @@ std::optional<int> ViewCommand::run() {
     if (dds.domain_id < 0 || dds.domain_id > idl::kMaxDomainId) {
       std::fprintf(stderr, "swarm view: DDS domain %d is out of range 0..%d\n", dds.domain_id,
                    idl::kMaxDomainId);
-      return 2;
+      return kExitBadInput;
     }
     if (!discovery_.empty()) {
       const auto colon = discovery_.rfind(':');
@@ -286,12 +394,12 @@ std::optional<int> ViewCommand::run() {
     try {
       std::fprintf(stderr, "swarm view: reading the recording in %s\n", run_dir_.c_str());
       source = open_recording(run_dir_);
-    } catch (const ScenarioError& e) {
-      std::fprintf(stderr, "swarm view: %s: bad scenario.resolved.yaml:\n%s", run_dir_.c_str(), e.what());
-      return 2;
-    } catch (const std::exception& e) {
+    } catch (const ScenarioError& e) {  // of scenario.resolved.yaml, or of recording.mcap's swarm.run
+      std::fprintf(stderr, "swarm view: %s: the run's scenario is refused:\n%s", run_dir_.c_str(), e.what());
+      return kExitBadInput;
+    } catch (const std::exception& e) {  // McapError, a CSV file's line, no recording
       std::fprintf(stderr, "swarm view: %s\n", e.what());
-      return 2;
+      return kExitBadInput;
     }
   }
   const FrameSource& frames = live_ ? static_cast<const FrameSource&>(*live_frames) : *source;
@@ -304,11 +412,18 @@ std::optional<int> ViewCommand::run() {
   signal(SIGINT, [](int) { g_stop = true; });
   signal(SIGTERM, [](int) { g_stop = true; });
   signal(SIGPIPE, SIG_IGN);
-  std::thread watcher([&server] {
+  std::atomic<bool> served{false};
+  std::thread watcher([&server, &served] {
     while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    server.stop();
+    // cpp-httplib's stop() does nothing before serve() has started listening (a signal right
+    // after the address was printed): repeated until serve() has returned.
+    while (!served) {
+      server.stop();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
   });
   server.serve();
+  served = true;
   g_stop = true;
   watcher.join();
   live_run.reset();

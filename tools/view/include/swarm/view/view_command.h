@@ -16,9 +16,18 @@ namespace swarm::view {
 /// Where the page's files are (tools/view/web): $SWARM_VIEW_WEB, else the source tree's.
 std::string web_dir();
 
+/// Streams (/api/stream) served at once, in all and to one client address: each holds one of
+/// the server's workers while it lasts; past these a stream is answered 503 with the reason.
+inline constexpr std::size_t kMaxStreams = 8;
+inline constexpr std::size_t kMaxStreamsPerClient = 4;
+/// Workers no stream can take, for the page's files and the API (/api/info, /api/frame ...).
+inline constexpr std::size_t kApiWorkers = 2;
+
 /// The HTTP side of the viewer over one FrameSource: the page's files from `web_dir` at /, and
 /// /api/info, /api/frame?tick=T&number=K, /api/timeseries?from=ROW, /api/stream?from=T&speed=S
-/// &number=K (server-sent events: `frame`, `info`, `metrics`, `end`).
+/// &number=K (server-sent events: `frame`, `info`, `metrics`, `end`). A query value that is
+/// not a whole number (tick, from, number >= -1) or a positive number (speed) is answered 400
+/// with {"error": what is wrong}.
 class ViewServer {
  public:
   /// Binds `host`:`port` (0: a free port); throws std::runtime_error when it cannot.
