@@ -121,6 +121,8 @@ target_include_directories(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/idl/includ
 # The recording tests run build/bin/swarm (run, export) and, when deploy/install_deps.sh has
 # installed it, the MCAP reference reader (tests/mcap_reader, node).
 add_dependencies(test_recording swarm)
+# Bad recordings: swarm export and swarm view run as children under RLIMIT_AS.
+add_dependencies(test_recording_errors swarm)
 
 # ---- swarm view ---------------------------------------------------------------------------------
 # The viewer's frame sources (tests/view/test_*.cpp), and its end-to-end tests in Debian's
