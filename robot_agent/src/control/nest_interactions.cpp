@@ -1,16 +1,68 @@
 #include "swarm/control/nest_interactions.h"
 
 #include <algorithm>
+#include <stdexcept>
 
 #include "swarm/control/odometry.h"
 
 namespace swarm {
+
+bool parse_nest_interaction(const std::string& value, const std::string& who) {
+  if (value == "per_visit") return true;
+  if (value == "per_message") return false;
+  throw std::invalid_argument(who + "nest_interaction must be per_visit or per_message");
+}
 
 void NestInteractions::reset() {
   known_.clear();
   heard_.clear();
   step_ = 0;
   was_committed_ = false;
+  visit_.clear();
+  last_nest_step_ = 0;
+}
+
+void NestInteractions::begin_visit() {
+  visit_.clear();
+  last_nest_step_ = 0;
+}
+
+NestDecision NestInteractions::dwell(bool is_committed, const Belief& own,
+                                     const NestInteractionParams& params, Rng& rng) {
+  NestDecision d;
+  if (!(uniform01(rng) < params.p_leave)) return d;
+  d.dwell_over = true;
+  // The messages of the last step in the nest, else those of the last fallback_steps steps.
+  const auto window = static_cast<std::uint64_t>(std::max(params.fallback_steps, 0));
+  std::vector<const Heard*> pool;
+  for (const Heard& h : visit_) {
+    if (h.step == last_nest_step_) pool.push_back(&h);
+  }
+  if (pool.empty()) {
+    for (const Heard& h : visit_) {
+      if (step_ - h.step < window) pool.push_back(&h);
+    }
+  }
+  visit_.clear();
+  d.messages = static_cast<int>(pool.size());
+  if (pool.empty()) return d;
+  std::size_t k = 0;
+  if (pool.size() > 1) {
+    k = static_cast<std::size_t>(uniform01(rng) * static_cast<double>(pool.size()));
+    if (k >= pool.size()) k = pool.size() - 1;
+  }
+  const Belief& source = pool[k]->source;
+  if (!is_committed) {
+    d.recruitment_draws = 1;
+    if (uniform01(rng) < params.p_recruit) {
+      d.recruited = true;
+      d.adopted = source;
+    }
+  } else if ((source.position - own.position).norm() > params.same_source_radius_m) {
+    d.inhibition_draws = 1;
+    d.inhibited = uniform01(rng) < params.p_inhibit;
+  }
+  return d;
 }
 
 NestDecision NestInteractions::sort(const SensorFrame& frame, bool use_answers, bool is_committed,
@@ -57,11 +109,29 @@ NestDecision NestInteractions::sort(const SensorFrame& frame, bool use_answers, 
   known_.erase(std::remove_if(known_.begin(), known_.end(),
                               [&](const Known& k) { return step_ - k.answered > memory; }),
                known_.end());
+  if (params.per_visit) {  // forget what is neither of the last nest step nor of the window
+    const auto window = static_cast<std::uint64_t>(std::max(params.fallback_steps, 0));
+    visit_.erase(std::remove_if(visit_.begin(), visit_.end(),
+                                [&](const Heard& h) {
+                                  return h.step != last_nest_step_ && step_ - h.step >= window;
+                                }),
+                 visit_.end());
+  }
   if (!use_answers || frame.ground != GroundColour::kBlack) return d;
 
   std::sort(heard_.begin(), heard_.end());
   heard_.erase(std::unique(heard_.begin(), heard_.end()), heard_.end());
   auto k = known_.begin();
+  if (params.per_visit) {
+    // Keep this step's messages of committed neighbours for the dwell's end (file comment).
+    for (RobotId id : heard_) {
+      while (k != known_.end() && k->sender < id) ++k;
+      if (k == known_.end()) break;
+      if (k->sender == id) visit_.push_back(Heard{step_, k->source});
+    }
+    last_nest_step_ = step_;  // none this step: dwell() falls back to the window
+    return d;
+  }
   for (RobotId id : heard_) {  // both sorted by id
     while (k != known_.end() && k->sender < id) ++k;
     if (k == known_.end()) break;

@@ -33,8 +33,22 @@
 // Aggregation is unchanged: a committed robot aggregates the answers about its own source; the
 // other source answers addressed to it, and every source answer to an uncommitted robot, are
 // taken off the frame (their calls are kept: the robot still answers the sender).
+//
+// Per visit (params.per_visit; spec 5, "Nest interactions", from Reina et al. 2015): no draw
+// per step. The controller opens a visit when the robot reaches the nest (begin_visit()) and
+// keeps it in the nest for a dwell; every step of it, after sort(), dwell() ends the dwell with
+// probability p_leave. While the robot is on the nest's ground, sort() keeps as this step's
+// messages the neighbours heard whose source stands (the messages of committed robots, as
+// above; uncommitted robots broadcast no source). At the dwell's end ONE of them is taken,
+// uniformly among those of the last step in the nest, or, if that step had none, among every
+// one of the last fallback_steps steps (each neighbour heard in a step is one message), and
+// one draw decides: uncommitted, P_R (adopt the sender's source); committed and the sender's
+// source another, P_I (forget the own); else nothing. The robot then leaves (the controller:
+// committed to its source, uncommitted to explore), so it is recruited or inhibited at most
+// once per visit and an inhibited robot can only be recruited on a later visit.
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "swarm/control/social_odometry.h"
@@ -50,6 +64,8 @@ struct NestDecision {
   Belief adopted;             ///< the recruiting neighbour's source (odometric frame)
   int inhibition_draws = 0;   ///< committed, in the nest: one per neighbour of another source
   bool inhibited = false;     ///< an inhibition draw succeeded: forget the source
+  bool dwell_over = false;    ///< per visit: dwell() ended the dwell (the robot leaves)
+  int messages = 0;           ///< per visit, at the dwell's end: messages the one was picked from
 };
 
 /// The parameters of the nest interactions.
@@ -59,7 +75,14 @@ struct NestInteractionParams {
   double same_source_radius_m = 2.0;  ///< a source this close to one's own is the same, m
   int memory_steps = 20;              ///< steps a neighbour's source answer stands
   bool reset_on_change = false;       ///< own commitment changed: earlier answers stand no more
+  bool per_visit = false;             ///< one decision per nest visit (file comment) instead
+  double p_leave = 0.009;             ///< per visit: the dwell ends with this per step
+  int fallback_steps = 10;            ///< per visit: "the last second", steps
 };
+
+/// Reads the controllers' `nest_interaction` choice: true for "per_visit", false for
+/// "per_message"; throws std::invalid_argument (prefixed with `who`) otherwise.
+bool parse_nest_interaction(const std::string& value, const std::string& who);
 
 /// One robot's view of its neighbours' sources and the draws of the file comment.
 class NestInteractions {
@@ -74,6 +97,15 @@ class NestInteractions {
                     const Belief& own, const Pose& pose_at_send,
                     const NestInteractionParams& params, Rng& rng,
                     std::vector<ReceivedMessage>& out);
+  /// Per visit: the robot reached the nest; messages heard before count no more.
+  void begin_visit();
+  /// Per visit: one step of the dwell (call after sort() in every step of it). With probability
+  /// params.p_leave the dwell ends (dwell_over) and the one message decides (file comment);
+  /// the visit's messages are then forgotten. `own` is the robot's source estimate.
+  NestDecision dwell(bool is_committed, const Belief& own, const NestInteractionParams& params,
+                     Rng& rng);
+  /// Per visit: messages kept for the current dwell (this step's and the last steps').
+  std::size_t visit_messages() const { return visit_.size(); }
 
  private:
   struct Known {
@@ -85,6 +117,12 @@ class NestInteractions {
   std::uint64_t step_ = 0;
   std::vector<RobotId> heard_;
   bool was_committed_ = false;  // is_committed of the previous sort()
+  struct Heard {                // per visit: one message of a committed neighbour
+    std::uint64_t step = 0;     // the sort() step it was heard in
+    Belief source;
+  };
+  std::vector<Heard> visit_;        // per visit, oldest first
+  std::uint64_t last_nest_step_ = 0;  // per visit: last sort() step on the nest's ground
 };
 
 }  // namespace swarm

@@ -1,5 +1,6 @@
 #include "swarm/studies/load_balancing/nss_foraging_controller.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -52,6 +53,11 @@ std::vector<ParamSpec> NssForagingController::parameters() const {
   p.push_back(integer_param("answer_memory_steps", 20, 0, 100000, "steps",
                             "a neighbour's source answer stands for its broadcast this long "
                             "(recruitment and cross-inhibition, nest_interactions.h)"));
+  p.push_back(choice_param("nest_interaction", "per_message", {"per_message", "per_visit"},
+                           "recruitment and cross-inhibition: a draw per message heard in the nest "
+                           "(spec 4); per_visit: once per visit, after a dwell, from one message"));
+  p.push_back(number_param("p_leave_nest", 0.009, 0.0, 1.0, "",
+                           "per_visit: the dwell in the nest ends with this per step"));
   p.push_back(number_param("grab_reach_m", 0.06, 0.0, 1.0, "m",
                            "grab when an item centre is within robot radius + this"));
   p.push_back(integer_param("pickup_retries", 3, 1, 1000, "",
@@ -79,6 +85,11 @@ void NssForagingController::init(const ControllerContext& context) {
   nest_params_.p_recruit = params.number("p_recruit");
   nest_params_.p_inhibit = params.number("p_inhibit");
   force_ = params.choice<Force>("force");
+  nest_params_.per_visit =
+      parse_nest_interaction(params.all().at("nest_interaction").get<std::string>(), std::string(kName) + ": ");
+  nest_params_.p_leave = params.number("p_leave_nest");
+  nest_params_.fallback_steps =
+      std::max(1, static_cast<int>(std::lround(1.0 / context.dt_s)));  // the last second
   nest_params_.same_source_radius_m = params.number("same_source_radius_m");
   nest_params_.memory_steps = params.integer("answer_memory_steps");
   grab_reach_m_ = params.number("grab_reach_m");
@@ -119,13 +130,17 @@ Vec2 NssForagingController::blobs_mean(const SensorFrame& frame) const {
 void NssForagingController::sort_messages(const SensorFrame& frame) {
   // Every field but the messages is the frame's; source answers are sorted (header comment, 1).
   copy_all_but_messages(frame, sorted_);
-  inhibited_ = false;
+  inhibited_ = dwell_over_ = false;
   if (force_ == Force::kCommittedPerfect) return;  // the oracle; no messages are read
 
   // Messages were measured at the previous tick: the pose before this frame's odometry.
-  const NestDecision d =
+  NestDecision d =
       nest_.sort(frame, force_ == Force::kNone, committed(), agent_.memory().belief(Area::kSource),
                  agent_.pose(), nest_params_, agent_.rng(), sorted_.messages);
+  if (nest_params_.per_visit && state_ == State::kInNest && force_ == Force::kNone) {
+    d = nest_.dwell(committed(), agent_.memory().belief(Area::kSource), nest_params_, agent_.rng());
+    dwell_over_ = d.dwell_over;
+  }
   recruitment_draws_ += static_cast<std::uint64_t>(d.recruitment_draws);
   inhibition_draws_ += static_cast<std::uint64_t>(d.inhibition_draws);
   if (d.recruited) {
@@ -201,7 +216,9 @@ void NssForagingController::update_state(const SensorFrame& frame) {
         }
         break;
       case State::kInNest:
-        if (!memory.inside(Area::kNest)) {
+        // Per visit (not in the baselines) the dwell ends the visit, else leaving the nest.
+        if (nest_params_.per_visit && force_ == Force::kNone ? dwell_over_
+                                                             : !memory.inside(Area::kNest)) {
           if (holding) {
             state_ = State::kToNest;
           } else {
@@ -241,7 +258,11 @@ ActuatorCommand NssForagingController::step(const SensorFrame& frame) {
     memory.forget(Area::kSource);
     state_ = State::kToNest;
   }
+  const State before = state_;
   update_state(frame);
+  if (nest_params_.per_visit && state_ == State::kInNest && before != State::kInNest) {
+    nest_.begin_visit();
+  }
 
   Vec2 goal = Vec2::Zero();
   bool short_range = true;
@@ -307,7 +328,10 @@ ActuatorCommand NssForagingController::step(const SensorFrame& frame) {
       goal = agent_.goal_to(Area::kNest);
       break;
     case State::kInNest:
-      goal = agent_.walk_goal();
+      // Per visit, the dwell's walk is confined to the nest: off its ground, head back in.
+      goal = nest_params_.per_visit && force_ == Force::kNone && !memory.inside(Area::kNest)
+                 ? agent_.goal_to(Area::kNest)
+                 : agent_.walk_goal();
       if (holding) {
         gripper = GripperAction::kDrop;
         ++delivered_;

@@ -1,5 +1,6 @@
 #include "swarm/studies/naming/nss_naming_controller.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -78,11 +79,11 @@ std::vector<ParamSpec> NssNamingController::parameters() const {
   p.push_back(number_param("r0_m", 0.3, 0.001, 100.0, "m",
                            "category game: radius of a new category"));
   p.push_back(number_param("p_recruit", 0.7, 0.0, 1.0, "",
-                           "P_rho per committed neighbour heard per step in the nest: an "
-                           "uncommitted robot adopts its source"));
+                           "P_rho: an uncommitted robot in the nest adopts a committed one's "
+                           "source (once per visit, or per message: nest_interaction)"));
   p.push_back(number_param("p_inhibit", 0.7, 0.0, 1.0, "",
-                           "P_sigma per neighbour of another source heard per step in the nest: a "
-                           "committed robot forgets its own"));
+                           "P_sigma: a committed robot in the nest hearing the other source forgets "
+                           "its own (once per visit, or per message: nest_interaction)"));
   p.push_back(number_param("p_go_home", 0.001, 0.0, 1.0, "",
                            "per step: an uncommitted explorer knowing the nest heads home"));
   p.push_back(number_param("blind_s", 200.0, 0.0, 1e9, "s",
@@ -92,6 +93,11 @@ std::vector<ParamSpec> NssNamingController::parameters() const {
   p.push_back(integer_param("answer_memory_steps", 20, 0, 100000, "steps",
                             "a neighbour's source answer stands for its broadcast this long "
                             "(recruitment and cross-inhibition, nest_interactions.h)"));
+  p.push_back(choice_param("nest_interaction", "per_visit", {"per_visit", "per_message"},
+                           "recruitment and cross-inhibition: once per nest visit, after a dwell, "
+                           "from one message (spec 5); per_message: a draw per message heard"));
+  p.push_back(number_param("p_leave_nest", 0.009, 0.0, 1.0, "",
+                           "per_visit: the dwell in the nest ends with this per step"));
   p.push_back(flag_param("answers_reset_on_change", true,
                          "a robot whose commitment changed counts only answers heard since "
                          "(nest_interactions.h)"));
@@ -136,6 +142,11 @@ void NssNamingController::init(const ControllerContext& context) {
   nest_params_.p_recruit = params.number("p_recruit");
   nest_params_.p_inhibit = params.number("p_inhibit");
   p_go_home_ = params.number("p_go_home");
+  nest_params_.per_visit =
+      parse_nest_interaction(params.all().at("nest_interaction").get<std::string>(), prefix);
+  nest_params_.p_leave = params.number("p_leave_nest");
+  nest_params_.fallback_steps =
+      std::max(1, static_cast<int>(std::lround(1.0 / context.dt_s)));  // the last second
   game_ = params.choice<Game>("game");
   force_ = params.choice<Force>("force");
   force_split_ = params.integer("force_split");
@@ -242,7 +253,8 @@ std::optional<std::vector<std::uint8_t>> NssNamingController::speak(const Sensor
   return bytes;
 }
 
-void NssNamingController::update_state(const SensorFrame& frame, bool sees_source) {
+void NssNamingController::update_state(const SensorFrame& frame, bool sees_source,
+                                       bool dwell_over) {
   SocialOdometryMemory& memory = agent_.memory();
   const bool on_nest = frame.ground == GroundColour::kBlack;
   for (int pass = 0; pass < 3; ++pass) {
@@ -287,7 +299,9 @@ void NssNamingController::update_state(const SensorFrame& frame, bool sees_sourc
         }
         break;
       case State::kInNest:
-        if (!on_nest) state_ = is_committed ? State::kToSource : State::kExplore;
+        if (nest_params_.per_visit ? dwell_over : !on_nest) {
+          state_ = is_committed ? State::kToSource : State::kExplore;
+        }
         break;
     }
     if (state_ == before) break;
@@ -319,6 +333,7 @@ ActuatorCommand NssNamingController::step(const SensorFrame& frame) {
     }
   }
   bool inhibited = false;
+  bool dwell_over = false;
   const bool was_committed = committed();
   if (!blind && !oracle && force_ != Force::kExploring) {
     const NestDecision d =
@@ -326,6 +341,14 @@ ActuatorCommand NssNamingController::step(const SensorFrame& frame) {
                    nest_params_, agent_.rng(), sorted_.messages);
     if (d.recruited) agent_.memory().set(Area::kSource, d.adopted);  // as an answer would be
     inhibited = d.inhibited;
+  }
+  if (nest_params_.per_visit && state_ == State::kInNest && !blind) {
+    // The dwell (forced committed robots dwell too, with no messages: nothing to decide).
+    const NestDecision d = nest_.dwell(was_committed, agent_.memory().belief(Area::kSource),
+                                       nest_params_, agent_.rng());
+    if (d.recruited) agent_.memory().set(Area::kSource, d.adopted);
+    inhibited = d.inhibited;
+    dwell_over = d.dwell_over;
   }
   // Words are heard before the core integrates this frame's odometry (they were measured at
   // the previous pose, as answers are).
@@ -342,17 +365,26 @@ ActuatorCommand NssNamingController::step(const SensorFrame& frame) {
     if (game_ == Game::kCategory) category_.on_source(agent_.pose().x_m * Vec2::UnitX() +
                                                       agent_.pose().y_m * Vec2::UnitY());
   }
+  const State before = state_;
   if (blind || force_ == Force::kExploring) {
     state_ = State::kExplore;
   } else {
-    update_state(frame, sees_source);
+    update_state(frame, sees_source, dwell_over);
+  }
+  if (nest_params_.per_visit && state_ == State::kInNest && before != State::kInNest) {
+    nest_.begin_visit();
   }
 
   Vec2 goal = Vec2::Zero();
   switch (state_) {
     case State::kExplore:
-    case State::kInNest:
       goal = agent_.walk_goal();
+      break;
+    case State::kInNest:
+      // Per visit, the dwell's walk is confined to the nest: off its ground, head back in.
+      goal = nest_params_.per_visit && frame.ground != GroundColour::kBlack
+                 ? agent_.goal_to(Area::kNest)
+                 : agent_.walk_goal();
       break;
     case State::kToSource:
       if (!agent_.reached(Area::kSource)) goal = agent_.goal_to(Area::kSource);

@@ -238,15 +238,18 @@ TEST_CASE("nss_naming: robots start knowing the nest from their start pose, unle
 }
 
 TEST_CASE(
-    "nss_naming: in the nest a committed neighbour's source recruits at P_rho, another "
-    "source's inhibits at P_sigma (nest_interactions.h)",
+    "nss_naming per_message: in the nest a committed neighbour's source recruits at P_rho, "
+    "another source's inhibits at P_sigma (nest_interactions.h)",
     "[nss_naming]") {
   const std::uint64_t trials = 2000;
   const double p = 0.4;
   std::uint64_t recruited = 0, inhibited = 0, tried = 0;
   for (std::uint64_t t = 0; t < trials; ++t) {
     NssNamingController c;
-    ControllerContext ctx = context(0, {{"game", "none"}, {"p_recruit", p}, {"p_inhibit", p}});
+    ControllerContext ctx = context(0, {{"game", "none"},
+                                        {"nest_interaction", "per_message"},
+                                        {"p_recruit", p},
+                                        {"p_inhibit", p}});
     ctx.run_seed = 100 + t;
     c.init(ctx);
     SensorFrame f = frame(0, 2500, GroundColour::kBlack);  // after the blind walk, in the nest
@@ -272,7 +275,7 @@ TEST_CASE(
 
   // Outside the nest the same answer recruits nobody.
   NssNamingController c;
-  c.init(context(0, {{"game", "none"}, {"p_recruit", 1.0}}));
+  c.init(context(0, {{"game", "none"}, {"nest_interaction", "per_message"}, {"p_recruit", 1.0}}));
   SensorFrame f = frame(0, 2500, GroundColour::kWhite);
   f.messages = {answer(5, 2.5)};
   c.step(f);

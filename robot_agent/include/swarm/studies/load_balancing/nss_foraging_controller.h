@@ -55,7 +55,11 @@
 //    - to_nest: head to the nest estimate; on the nest: in_nest; reaching the estimate
 //      without the nest: forget it and explore.
 //    - in_nest: drop the item at once if holding one, then random walk until out of the nest;
-//      then committed: to_source, uncommitted: explore.
+//      then committed: to_source, uncommitted: explore. With nest_interaction per_visit (not
+//      the default; spec 4 keeps per-message draws) the visit is study 3's dwell instead: a
+//      random walk confined to the nest (off it: head to the nest estimate) ended with
+//      p_leave_nest per step, recruitment or cross-inhibition decided once at its end from one
+//      message heard (nest_interactions.h), step 1 then drawing nothing.
 // Forced modes (`force`): "uncommitted": a discovery sends the robot to the nest, the source is
 // never stored and source answers are never used (no recruitment); items in sight in two steps
 // in a row are one discovery (a robot that cannot head home because it lost the nest stays in
@@ -152,6 +156,7 @@ class NssForagingController : public Controller {
   State state_ = State::kExplore;
   SensorFrame sorted_;         // the frame with its messages sorted (buffers reused)
   bool inhibited_ = false;     // this step's inhibition draw succeeded
+  bool dwell_over_ = false;    // per visit: this step ended the dwell
   bool saw_items_ = false;     // items were in sight in the previous step
   bool grab_pending_ = false;  // a grab was asked last step
   Vec2 grab_mean_{0.0, 0.0};   // odometric: mean of the items in sight at that grab

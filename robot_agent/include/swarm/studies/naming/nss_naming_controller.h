@@ -17,7 +17,12 @@
 //              right on entering); once out: to_nest (explore when the nest is unknown).
 //   to_nest    head to the nest estimate; on the nest: in_nest; reaching the estimate without
 //              the nest: forget it, explore.
-//   in_nest    random walk until out of the nest; then committed: to_source, else explore.
+//   in_nest    nest_interaction per_visit (default; spec 5, "Nest interactions"): the dwell,
+//              a random walk confined to the nest (off its ground: head to the nest estimate)
+//              ended with p_leave_nest per step; at its end one message heard decides
+//              recruitment or cross-inhibition once (swarm/control/nest_interactions.h); then
+//              committed: to_source, else explore. per_message: random walk until out of the
+//              nest, then the same; draws per message heard in every step on the nest.
 // Recruitment (P_rho = p_recruit) and cross-inhibition (P_sigma = p_inhibit) in the nest are
 // study 2's rules on the same handshake (swarm/control/nest_interactions.h);
 // abandonment is 0. During the first blind_s seconds (tick * dt < blind_s) the robot only walks:
@@ -140,7 +145,7 @@ class NssNamingController : public Controller {
 
  private:
   void hear(const SensorFrame& frame);
-  void update_state(const SensorFrame& frame, bool sees_source);
+  void update_state(const SensorFrame& frame, bool sees_source, bool dwell_over);
   bool draw(double p);
   std::optional<std::vector<std::uint8_t>> speak(const SensorFrame& frame);
 
