@@ -196,7 +196,7 @@ ControllerContext naming_context(nlohmann::json params) {
   c.run_seed = 7;
   params["game"] = "none";
   params["blind_s"] = 0.0;
-  params["p_go_home"] = 1.0;
+  if (!params.contains("p_go_home")) params["p_go_home"] = 1.0;
   c.params = std::move(params);
   c.true_nest = Vec2(0.0, 0.0);
   c.true_sources = {Vec2(2.5, 0.0), Vec2(-2.5, 0.0)};
@@ -208,6 +208,7 @@ ControllerContext naming_context(nlohmann::json params) {
 Tick into_nest(NssNamingController& c, Tick t = 1) {
   SensorFrame f = frame(t++, GroundColour::kWhite);
   f.has_true_pose = true;
+  f.true_pose = Pose{1.0, 0.0, 0.0};  // 1 m from the nest: not yet reached
   c.step(f);
   REQUIRE(c.state() == NssNamingController::State::kToNest);
   c.step(frame(t++, GroundColour::kBlack));
@@ -275,28 +276,30 @@ TEST_CASE("nss_naming per_visit: an inhibited robot leaves to explore and is not
                            {"p_leave_nest", 1.0},
                            {"p_go_home", 0.0},
                            {"nest_interaction", mode}}));
-    // Committed by a first visit: recruited to x = 2.5 (the first dwell step ends it).
-    Tick t = into_nest(c);
-    c.step(frame(t++, GroundColour::kBlack, {swarm_test::source_answer(5, 2.5, 0.1)}));
+    // Committed by discovery: robot 1 m from the nest, on a source (grey, stored at the
+    // odometric origin), then off it: to_nest; then on the nest: in_nest.
+    SensorFrame f = frame(1, GroundColour::kGrey);
+    f.has_true_pose = true;
+    f.true_pose = Pose{1.0, 0.0, 0.0};
+    c.step(f);
     REQUIRE(c.committed());
+    c.step(frame(2, GroundColour::kWhite));
+    REQUIRE(c.state() == State::kToNest);
+    c.step(frame(3, GroundColour::kBlack));
+    REQUIRE(c.state() == State::kInNest);
+    Tick t = 4;
+    // The other source (x = -2.5, 2.5 m from its own at the origin), P_sigma = 1.
+    c.step(frame(t++, GroundColour::kBlack, {swarm_test::source_answer(6, -2.5, 0.1)}));
+    CHECK_FALSE(c.committed());
+    CHECK(c.inhibitions() == 1);
     if (!visit) {
-      // per_message: inhibited in the nest by the other source, then at once recruited again
-      // by a committed neighbour heard in the next step.
-      c.step(frame(t++, GroundColour::kBlack, {swarm_test::source_answer(6, -2.5, 0.1)}));
-      CHECK_FALSE(c.committed());
+      // per_message: still in the nest, recruited at once by a committed neighbour.
+      CHECK(c.state() == State::kInNest);
       c.step(frame(t++, GroundColour::kBlack, {swarm_test::source_answer(7, 2.5, 0.1)}));
       CHECK(c.committed());
       continue;
     }
-    // per_visit: back home (to_nest by hand: the source crossed, then the nest).
-    c.step(frame(t++, GroundColour::kGrey));
-    c.step(frame(t++, GroundColour::kWhite));
-    REQUIRE(c.state() == State::kToNest);
-    c.step(frame(t++, GroundColour::kBlack));
-    REQUIRE(c.state() == State::kInNest);
-    c.step(frame(t++, GroundColour::kBlack, {swarm_test::source_answer(6, -2.5, 0.1)}));
-    CHECK_FALSE(c.committed());
-    CHECK(c.inhibitions() == 1);
+    // per_visit: the dwell ended (p_leave 1) with the inhibition: it explores.
     CHECK(c.state() == State::kExplore);
     // Still on the nest's ground, a committed neighbour heard: no recruitment (not a visit).
     for (int s = 0; s < 20; ++s) {
@@ -322,26 +325,22 @@ TEST_CASE("nss_foraging per_visit: the same dwell and one decision, per_message 
   ctx.run_seed = 9;
   ctx.true_nest = Vec2(0.0, 0.0);
   ctx.true_sources = {Vec2(6.0, 0.0), Vec2(-6.0, 0.0)};
-  ctx.params = {{"nest_interaction", "per_visit"}, {"p_recruit", 1.0}, {"p_leave_nest", 1.0},
-                {"p_go_home", 1.0}, {"p_abandon", 0.0}};
+  ctx.params = {{"nest_interaction", "per_visit"}, {"p_recruit", 1.0}, {"p_inhibit", 1.0},
+                {"p_leave_nest", 1.0}, {"p_go_home", 1.0}, {"p_abandon", 0.0}};
   NssForagingController c;
   c.init(ctx);
-  // An explorer walking onto the nest's ground is not in a visit: not recruited. Leaving it,
-  // it knows the nest and heads home (P_G = 1); back on the nest it dwells, and the first dwell
-  // step (p_leave 1) recruits it once, then it leaves for the source.
+  // Onto the nest's ground: the nest is known at once and the explorer heads home (P_G = 1):
+  // in_nest, the dwell starts. Its first step (p_leave 1) recruits it once, and it leaves.
   Tick t = 1;
   c.step(frame(t++, GroundColour::kBlack, {swarm_test::source_answer(5, 6.0, 0.1)}));
-  CHECK_FALSE(c.committed());
-  CHECK(c.state() == State::kExplore);
-  c.step(frame(t++, GroundColour::kWhite));
-  REQUIRE(c.state() == State::kToNest);
-  c.step(frame(t++, GroundColour::kBlack));
+  CHECK_FALSE(c.committed());  // not yet: the decision is the dwell's
   REQUIRE(c.state() == State::kInNest);
-  CHECK_FALSE(c.committed());
   c.step(frame(t++, GroundColour::kBlack, {swarm_test::source_answer(5, 6.0, 0.1)}));
   CHECK(c.committed());
   CHECK(c.state() == State::kToSource);
-  // per_message (the default): the explorer on the nest's ground is recruited at once.
+  c.step(frame(t++, GroundColour::kBlack, {swarm_test::source_answer(6, -6.0, 0.1)}));
+  CHECK(c.committed());  // P_I = 1 would inhibit it per message: no draw after the visit
+  // per_message (the default): recruited in its first step on the nest's ground.
   ctx.params["nest_interaction"] = "per_message";
   NssForagingController m;
   m.init(ctx);
