@@ -173,11 +173,13 @@ TEST_CASE("locked populations stay locked and are counted by neighbourhood", "[s
 TEST_CASE("50 e-pucks playing the classic naming game converge to one word", "[study3][slow]") {
   // Strong cross-inhibition, P_s = 0.002: about a quarter of the seeds converge before the
   // 12000 s limit (docs/study3.md); seed 6 does, at 3112.6 s since answers_reset_on_change and
-  // cross_straight (issue 13; seeds 1-5 do not). A change of the dynamics may need another seed
-  // that converges: what is tested is that the measure ends the run there and reports it.
+  // cross_straight (issue 13; seeds 1-5 do not), with the per-message nest rule of then (kept as
+  // nest_interaction per_message: same trajectories). A change of the dynamics may need another
+  // seed that converges: what is tested is that the measure ends the run there and reports it.
   Scenario sc = load_scenario(
       scenario_path("naming.yaml"),
-      {"seed=6", "controller.params.game=classic", "controller.params.p_speak=0.002"});
+      {"seed=6", "controller.params.game=classic", "controller.params.p_speak=0.002",
+       "controller.params.nest_interaction=per_message"});
   const nlohmann::json s = run_in_process(sc, RunOptions{});
   REQUIRE(s["converged"] == true);
   CHECK(s["convergence_time_s"].get<double>() < 12000.0);

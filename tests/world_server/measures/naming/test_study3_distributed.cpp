@@ -16,10 +16,11 @@ TEST_CASE("in-process and distributed runs of a small naming scenario give the s
   const std::string scenario = std::string(SWARM_SOURCE_DIR) + "/scenarios/study3/naming.yaml";
   // 8 e-pucks, sources 0.6 m away, a 5 s blind walk and a talkative classic game, so that words
   // are invented, spoken and heard and robots commit. Most seeds polarise (each source's robots
-  // keep a word of their own); seed 4 converges at 301.8 s since commit cb5d89e. A change of
-  // the dynamics may need another seed that converges within the 600 s.
+  // keep a word of their own); seed 3 converges at 123.7 s since nest_interaction per_visit
+  // became the default (seed 4, which converged before, no longer does within the 600 s). A
+  // change of the dynamics may need another seed that converges within the 600 s.
   const std::string options =
-      "--seed 4 --duration 600 --set robots.count=8 --set 'sources[0].distance_m=0.6' "
+      "--seed 3 --duration 600 --set robots.count=8 --set 'sources[0].distance_m=0.6' "
       "--set 'sources[1].distance_m=0.6' --set controller.params.game=classic "
       "--set controller.params.p_speak=0.05 --set controller.params.blind_s=5 "
       "--set controller.params.p_go_home=0.01";
