@@ -69,6 +69,13 @@ TelemetrySpec NssForagingController::telemetry_spec() const {
   spec.numbers.push_back({"items_delivered", 0, 1e9, 0, "", "items this robot dropped in the nest"});
   spec.numbers.push_back(
       {"discoveries", 0, 1e9, 0, "", "sources this robot found while exploring uncommitted"});
+  spec.numbers.push_back(
+      {"recruitments", 0, 1e9, 0, "", "times this robot was recruited in the nest (P_R)"});
+  spec.numbers.push_back(
+      {"abandonments", 0, 1e9, 0, "", "times this robot abandoned its source (P_L)"});
+  spec.numbers.push_back({"empty_source_losses", 0, 1e9, 0, "",
+                          "times this robot reached its source estimate, saw no item and "
+                          "turned uncommitted"});
   return spec;
 }
 
@@ -329,6 +336,9 @@ ActuatorCommand NssForagingController::step(const SensorFrame& frame) {
 void NssForagingController::telemetry_into(Telemetry& out) const {
   agent_.fill_telemetry(out, static_cast<int>(state_), delivered_);
   out.numbers.push_back(static_cast<double>(discoveries_));
+  out.numbers.push_back(static_cast<double>(recruitments_));
+  out.numbers.push_back(static_cast<double>(abandonments_));
+  out.numbers.push_back(static_cast<double>(empty_losses_));
 }
 
 }  // namespace swarm

@@ -319,6 +319,43 @@ TEST_CASE("in the nest a carried item is dropped at once; the robot leaves for i
   CHECK(c->telemetry().numbers[6] == 1.0);  // items_delivered
 }
 
+TEST_CASE("the telemetry counts the robot's recruitments, abandonments and empty-source losses",
+          "[nss]") {
+  auto number = [](const NssForagingController& c, const char* name) {
+    const TelemetrySpec spec = c.telemetry_spec();
+    const Telemetry t = c.telemetry();
+    REQUIRE(t.numbers.size() == spec.numbers.size());
+    for (std::size_t i = 0; i < spec.numbers.size(); ++i) {
+      if (spec.numbers[i].name == name) return t.numbers[i];
+    }
+    FAIL("no telemetry number " << name);
+    return -1.0;
+  };
+  auto c = make(13, {{"p_abandon", 0.0}, {"p_recruit", 1.0}});
+  CHECK(number(*c, "recruitments") == 0.0);
+  discover(*c, 0, 0.05);  // commits; the item then vanishes: an empty source
+  c->step(frame(1, GroundColour::kWhite));
+  c->step(frame(2, GroundColour::kWhite));
+  REQUIRE_FALSE(c->committed());
+  CHECK(number(*c, "discoveries") == 1.0);
+  CHECK(number(*c, "empty_source_losses") == 1.0);
+  CHECK(number(*c, "recruitments") == 0.0);
+  SensorFrame f = frame(3, GroundColour::kBlack);  // in the nest, a committed neighbour: P_R = 1
+  f.messages = {source_answer(3, 4.0)};
+  c->step(f);
+  REQUIRE(c->committed());
+  CHECK(number(*c, "recruitments") == 1.0);
+  CHECK(number(*c, "abandonments") == 0.0);
+
+  auto a = make(14, {{"p_abandon", 1.0}});  // abandons at its first committed step
+  discover(*a, 0, 0.6);
+  a->step(frame(1, GroundColour::kWhite));
+  REQUIRE_FALSE(a->committed());
+  CHECK(number(*a, "abandonments") == 1.0);
+  CHECK(number(*a, "empty_source_losses") == 0.0);
+  CHECK(number(*a, "recruitments") == 0.0);
+}
+
 TEST_CASE("nss_foraging messages fit the 10-byte payload and are study 1's format", "[nss]") {
   auto c = make(13, {});
   SensorFrame f = frame(0, GroundColour::kBlack);

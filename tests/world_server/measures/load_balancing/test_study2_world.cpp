@@ -154,6 +154,20 @@ TEST_CASE("a small two-source swarm forages: the nss_foraging measure writes its
   CHECK(s["in_nest_share_mean"].get<double>() > 0.0);
   CHECK(s["in_nest_share_mean"].get<double>() < 1.0);
   CHECK(s["items_left_final"][0].get<int>() <= 30);
+  // The committed population's gains and losses, summed over the robots' telemetry: in 600 s
+  // of 20 robots at P_L = 0.001 per step someone abandons and someone is recruited, and every
+  // robot committed at the end gained a commitment more often than it lost one.
+  const auto gained = s["recruitments"].get<std::uint64_t>() +
+                      s["discoveries"][0].get<std::uint64_t>() +
+                      s["discoveries"][1].get<std::uint64_t>();
+  const auto lost = s["abandonments"].get<std::uint64_t>() +
+                    s["empty_source_losses"].get<std::uint64_t>();
+  CHECK(s["abandonments"].get<std::uint64_t>() > 0);
+  CHECK(s["recruitments"].get<std::uint64_t>() > 0);
+  CHECK(s["empty_source_losses"].is_number_unsigned());
+  CHECK(gained >= lost + static_cast<std::uint64_t>(committed));
+  CHECK(s["committed_share_mean"].get<double>() > 0.0);
+  CHECK(s["committed_share_mean"].get<double>() < 1.0);
   const std::string header = first_line(dir.path / "timeseries.csv");
   for (const char* column :
        {"committed_source_0", "committed_source_1", "uncommitted", "in_nest", "items_left_source_0",
@@ -176,11 +190,17 @@ TEST_CASE("exploration baseline robots never commit; perfect-information robots 
   CHECK(explore["uncommitted_final"] == 40);
   CHECK(explore["discoveries"][0].get<int>() > 0);
   CHECK(explore["items_retrieved"][0] == 0);
+  CHECK(explore["committed_share_mean"] == 0.0);
+  CHECK(explore["recruitments"] == 0);
+  CHECK(explore["abandonments"] == 0);
   const nlohmann::json exploit = run_in_process(
       load_scenario(dir + "exploitation_baseline.yaml", {"duration_s=300", "robots.count=5"}),
       RunOptions{});
   CHECK(exploit["committed_final"][0] == 5);
   CHECK(exploit["commitment_switches"] == 5);  // once each, at the first step
+  CHECK(exploit["committed_share_mean"].get<double>() > 0.99);  // all but the first tick
+  CHECK(exploit["abandonments"] == 0);
+  CHECK(exploit["empty_source_losses"] == 0);
   CHECK(exploit["items_retrieved"][0].get<int>() > 0);
   CHECK(exploit["retrieval_rate_per_s"].get<double>() > 0.0);
 }

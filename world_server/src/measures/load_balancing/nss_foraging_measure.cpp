@@ -36,6 +36,9 @@ void NssForagingMeasure::start(const MeasureContext& context) {
   duration_s_ = static_cast<double>(context.scenario.ticks()) * dt_s_;
   at_ = EstimateNumbers::of(context.telemetry);
   discoveries_at_ = context.telemetry.number_index("discoveries");
+  for (std::size_t k = 0; k < kCounts.size(); ++k) {
+    counts_at_[k] = context.telemetry.number_index(kCounts[k]);
+  }
   const std::size_t ns = sources_.size();
   committed_.assign(ns, 0);
   items_left_.assign(ns, 0);
@@ -67,6 +70,7 @@ void NssForagingMeasure::observe(const Observation& o) {
   if (last_commitment_.size() != n) {
     last_commitment_.assign(n, -1);
     last_discoveries_.assign(n, 0.0);
+    for (auto& c : last_counts_) c.assign(n, 0.0);
   }
   std::fill(committed_.begin(), committed_.end(), 0);
   uncommitted_ = 0;
@@ -88,6 +92,12 @@ void NssForagingMeasure::observe(const Observation& o) {
         }
         last_discoveries_[r] = d;
       }
+      for (std::size_t k = 0; k < kCounts.size(); ++k) {
+        const int at = counts_at_[k];
+        if (at >= 0 && static_cast<std::size_t>(at) < t.numbers.size()) {
+          last_counts_[k][r] = t.numbers[static_cast<std::size_t>(at)];
+        }
+      }
     }
     if (c < 0) {
       ++uncommitted_;
@@ -101,6 +111,10 @@ void NssForagingMeasure::observe(const Observation& o) {
     last_commitment_[r] = c;
   }
   first_ = false;
+  if (n > 0) {
+    const std::uint64_t c = n - uncommitted_;
+    committed_share_sum_ += static_cast<double>(c) / static_cast<double>(n);
+  }
 
   in_nest_ = 0;
   const double r2 = nest_.radius_m * nest_.radius_m;
@@ -164,6 +178,13 @@ void NssForagingMeasure::summarize(nlohmann::json& s) const {
   s["discovery_rate_per_s"] = duration_s_ > 0 ? static_cast<double>(all) / duration_s_ : 0.0;
   s["in_nest_share_mean"] =
       observations_ ? in_nest_share_sum_ / static_cast<double>(observations_) : 0.0;
+  s["committed_share_mean"] =
+      observations_ ? committed_share_sum_ / static_cast<double>(observations_) : 0.0;
+  for (std::size_t k = 0; k < kCounts.size(); ++k) {
+    double sum = 0.0;
+    for (double v : last_counts_[k]) sum += v;
+    s[kCounts[k]] = static_cast<std::uint64_t>(std::llround(sum));
+  }
   s["commitment_switches"] = switches_;
   s["commitment_switches_per_s"] =
       duration_s_ > 0 ? static_cast<double>(switches_) / duration_s_ : 0.0;

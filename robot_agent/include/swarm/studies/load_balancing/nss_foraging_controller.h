@@ -94,7 +94,9 @@ class NssForagingController : public Controller {
   /// The parameters with their ranges.
   std::vector<ParamSpec> parameters() const override;
   /// The states, the odometric pose, SocialOdometryAgent::estimate_numbers(), then
-  /// "items_delivered" and "discoveries" (cumulative counts of this robot).
+  /// "items_delivered", "discoveries", "recruitments", "abandonments" and
+  /// "empty_source_losses" (cumulative counts of this robot: the gains and losses of the
+  /// committed population, summed by the nss_foraging measure).
   TelemetrySpec telemetry_spec() const override;
   /// The nss_foraging measure.
   std::vector<std::string> default_measures() const override { return {"nss_foraging"}; }
@@ -104,7 +106,8 @@ class NssForagingController : public Controller {
   ActuatorCommand step(const SensorFrame& frame) override;
   /// Back to the state right after init().
   void reset() override;
-  /// State, odometric pose, estimates, items delivered, discoveries.
+  /// State, odometric pose, estimates, items delivered, discoveries, recruitments,
+  /// abandonments, empty-source losses.
   void telemetry_into(Telemetry& out) const override;
   /// True with force "committed_perfect".
   bool needs_true_pose() const override { return force_ == Force::kCommittedPerfect; }

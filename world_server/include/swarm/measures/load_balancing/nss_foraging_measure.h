@@ -3,6 +3,7 @@
 // to each source, robots in the nest, items left and retrieved per source, discoveries and
 // commitment switches.
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -35,7 +36,11 @@ int nss_commitment(const Telemetry& telemetry, const EstimateNumbers& at, const 
 /// retrieval_rate_per_s_source [per source, same window], items_left_final [per source],
 /// discoveries [per source], discovery_rate_per_s (all discoveries / duration),
 /// in_nest_share_mean (robots in the nest / N, mean over every observed tick),
-/// commitment_switches (count), commitment_switches_per_s (count / duration).
+/// committed_share_mean (committed robots / N, mean over every observed tick),
+/// recruitments, abandonments, empty_source_losses (the gains and losses of the committed
+/// population besides discoveries: sums over the robots of the controller's cumulative
+/// telemetry numbers of those names at the last observed tick; 0 when the controller declares
+/// none), commitment_switches (count), commitment_switches_per_s (count / duration).
 class NssForagingMeasure : public Measure {
  public:
   /// Registry name.
@@ -79,6 +84,12 @@ class NssForagingMeasure : public Measure {
   std::uint64_t switches_ = 0, switches_row_ = 0;
   std::vector<std::uint64_t> discoveries_;  // per source
   double in_nest_share_sum_ = 0.0;
+  double committed_share_sum_ = 0.0;
+  // Optional cumulative per-robot counts of the controller, summed in the summary.
+  static constexpr std::array<const char*, 3> kCounts = {"recruitments", "abandonments",
+                                                         "empty_source_losses"};
+  std::array<int, 3> counts_at_{-1, -1, -1};
+  std::array<std::vector<double>, 3> last_counts_;  // per count, per robot: last value
   std::uint64_t observations_ = 0;
 };
 
