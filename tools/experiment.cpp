@@ -592,7 +592,20 @@ Experiment load_experiment(const std::string& path) {
     for (auto it = grid.begin(); it != grid.end(); ++it) {
       const std::string key = it->first.as<std::string>();
       std::vector<std::string> values;
-      if (it->second.IsSequence()) {
+      if (it->second.IsMap()) {
+        // Labelled values: each label sets several keys at once (e.g. a mechanism and its rule).
+        if (key.empty() || key[0] != '$') {
+          fail(path, it->second,
+               "grid." + key + ": a map of labels to overrides needs a $variable key (e.g. "
+               "$mechanism)");
+        }
+        check_unique(path, it->second, "grid." + key + ".");
+        for (auto v = it->second.begin(); v != it->second.end(); ++v) {
+          const std::string label = v->first.as<std::string>();
+          values.push_back(label);
+          e.grid_sets[key][label] = read_set(path, v->second, "grid." + key + "." + label);
+        }
+      } else if (it->second.IsSequence()) {
         for (const YAML::Node& v : it->second) values.push_back(value_text(v));
       } else {
         values.push_back(value_text(it->second));
@@ -669,7 +682,13 @@ std::vector<PlannedRun> expand_experiment(const Experiment& e, std::optional<int
         if (!e.conditions.empty()) r.columns.emplace_back("condition", cond.name);
         for (const auto& [k, v] : e.set) put(k, v, false);
         for (const auto& [k, v] : cond.set) put(k, v, false);
-        for (const auto& [k, v] : point) put(k, v, true);
+        for (const auto& [k, v] : point) {
+          put(k, v, true);
+          // A labelled value's overrides: applied and listed, but not condition columns.
+          const auto sets = e.grid_sets.find(k);
+          if (sets == e.grid_sets.end()) continue;
+          for (const auto& [sk, sv] : sets->second.at(v)) put(sk, sv, true);
+        }
         for (const auto& d : e.draws) {
           const double scale = std::pow(10.0, d.decimals);
           const double v = d.low + (d.high - d.low) * unit_draw(r.seed, d.key);

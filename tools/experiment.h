@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -41,6 +42,10 @@ struct Experiment {
   std::vector<ConditionSpec> conditions;                 ///< named conditions (may be empty)
   /// Grid keys (scenario key paths, or `$name` variables) and their values, file order.
   std::vector<std::pair<std::string, std::vector<std::string>>> grid;
+  /// Labelled grid values (a `$name` key given a map of label -> overrides): for such a key,
+  /// the overrides of each label (key path, YAML value), applied with the label.
+  std::map<std::string, std::map<std::string, std::vector<std::pair<std::string, std::string>>>>
+      grid_sets;
   std::vector<DrawSpec> draws;                              ///< per-replication draws
   std::vector<std::pair<std::string, std::string>> derive;  ///< key path = expression
   int quick_replications = 2;                               ///< replications under --quick

@@ -143,6 +143,49 @@ derive:
   CHECK(fs::exists(out / "runs" / "c000-r0000" / "log.txt"));
 }
 
+TEST_CASE("a labelled grid value sets all its keys and gives one condition column",
+          "[experiment]") {
+  // Two mechanisms that differ by two keys, e.g. WA and WA-sum, as one grid axis: the label is
+  // the column, its overrides are passed to the run and listed in results.csv.
+  TempDir dir;
+  const auto file = dir.write("b.yaml", experiment_text(R"(replications: 1
+grid:
+  $mode:
+    one: {robots.count: 3}
+    two: {robots.count: 5, duration_s: 1}
+    none: {}
+)"));
+  const fs::path out = dir.path / "out";
+  const Result dry = swarm("experiment " + file + " --out " + out.string() + " --dry-run");
+  INFO(dry.output);
+  REQUIRE(dry.code == 0);
+  CHECK_THAT(dry.output, Catch::Contains("c000-r0000 seed 1"));
+  CHECK_THAT(dry.output, Catch::Contains("--set robots.count=5 --set duration_s=1"));
+  const Result r = swarm("experiment " + file + " --out " + out.string() + " --jobs 2");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  const auto rows = read_results(out);
+  REQUIRE(rows.size() == 3);
+  CHECK(rows[0].at("mode") == "one");
+  CHECK(rows[1].at("mode") == "two");
+  CHECK(rows[2].at("mode") == "none");
+  CHECK(rows[0].at("robots.count") == "3");
+  CHECK(rows[1].at("robots.count") == "5");
+  CHECK(rows[2].at("robots.count").empty());
+  CHECK(read_summary(out / "runs" / "c000-r0000")["robots"] == 3);
+  CHECK(read_summary(out / "runs" / "c001-r0000")["robots"] == 5);
+  CHECK(read_summary(out / "runs" / "c001-r0000")["sim_time_s"].get<double>() == Approx(1.0));
+  CHECK(read_summary(out / "runs" / "c002-r0000")["robots"] == 4);
+  std::ifstream plan(out / "experiment.json");
+  const auto j = nlohmann::json::parse(plan);
+  CHECK(j["condition_columns"] == nlohmann::json::array({"mode"}));
+  // Labels need a $variable: a scenario key cannot take a map of labels.
+  const auto bad = dir.write("c.yaml", experiment_text("grid:\n  robots.count: {a: {}}\n"));
+  const Result refused = swarm("experiment " + bad + " --out " + (dir.path / "o").string());
+  CHECK(refused.code == 1);
+  CHECK_THAT(refused.output, Catch::Contains("needs a $variable key"));
+}
+
 TEST_CASE("results.csv lists the same runs with the same outcomes whatever the number of jobs",
           "[experiment]") {
   TempDir dir;

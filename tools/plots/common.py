@@ -19,10 +19,12 @@ except AttributeError:  # pragma: no cover
     _YAML_LOADER = yaml.SafeLoader
 
 MECHANISM_COLUMN = "controller.params.aggregation"
-MECHANISM_LABELS = {"fermi": "Fermi", "hs": "HS", "rs": "RS", "wa": "WA", "pi": "PI"}
+# wa-sum: Weighted Average with wa_confidence sum (a $mechanism label of the study-1 files).
+MECHANISM_LABELS = {"fermi": "Fermi", "hs": "HS", "rs": "RS", "wa": "WA", "wa-sum": "WA-sum",
+                    "pi": "PI"}
 # One colour per mechanism, the same in every figure.
 MECHANISM_COLOURS = {"fermi": "#7f7f7f", "hs": "#1f77b4", "rs": "#ff7f0e", "wa": "#2ca02c",
-                     "pi": "#d62728"}
+                     "wa-sum": "#9467bd", "pi": "#d62728"}
 SOURCE_COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b"]
 
 

@@ -11,8 +11,9 @@ Each figure is drawn when the experiment has what it needs, else it is skipped w
   ranked_shares.{csv,md,png} the share of robots on each path, ranked, for 3 or more sources
 
 Runs are grouped by the experiment's condition columns (experiment.json, else the columns of
-results.csv between run_id and seed); the mechanism column (controller.params.aggregation) gives
-the series, and a column whose name contains "density" the x axis of the density figures.
+results.csv between run_id and seed); the mechanism column (a labelled grid axis `$mechanism`,
+else controller.params.aggregation) gives the series, and a column whose name contains
+"density" the x axis of the density figures.
 """
 
 import math
@@ -42,7 +43,10 @@ class Experiment(common.Results):
         else:
             end = self.columns.index("seed") if "seed" in self.columns else 1
             cond = self.columns[1:end]
-        self.mech_col = next((c for c in cond if c.endswith("aggregation")), None)
+        # The mechanism: a labelled grid axis named mechanism (e.g. wa and wa-sum), else the
+        # aggregation key.
+        self.mech_col = next((c for c in cond if c == "mechanism"),
+                             next((c for c in cond if c.endswith("aggregation")), None))
         self.x_col = next((c for c in cond if "density" in common.short_column(c)), None)
         self.group_cols = [c for c in cond if c not in (self.mech_col, self.x_col)]
         self.mechanisms = _unique(r.get(self.mech_col, "") for r in self.rows) if self.mech_col else [""]
