@@ -163,6 +163,7 @@ bool decode_social_message(const std::vector<std::uint8_t>& bytes, SocialMessage
 
 void SocialOdometryMemory::reset() {
   areas_ = {};
+  held_source_.reset();
   last_visited_.reset();
   calls_.clear();
   contacts_.clear();
@@ -180,6 +181,7 @@ void SocialOdometryMemory::travel(double distance_m) {
   for (AreaState& a : areas_) {
     if (a.known) a.travelled_m += distance_m;
   }
+  if (held_source_) held_source_->travelled_m += distance_m;
 }
 
 void SocialOdometryMemory::store(Area area, const Vec2& position) {
@@ -252,6 +254,13 @@ int SocialOdometryMemory::receive(const std::vector<ReceivedMessage>& messages,
   for (const NeighbourReading& n : neighbours) perceive(n.id);
   calls_.clear();
   int answers = 0;
+  const bool on_nest = areas_[index(Area::kNest)].inside;
+  if (held_source_ && !on_nest) {  // the visit is over: its last source answer, once
+    const Belief held{held_source_->position, confidence_after(held_source_->travelled_m)};
+    held_source_.reset();
+    set(Area::kSource, aggregate(mechanism, belief(Area::kSource), held, beta, rng, wa_));
+    ++answers;
+  }
   SocialMessage m;
   for (const ReceivedMessage& r : messages) {
     Contact& contact = perceive(r.sender);
@@ -263,6 +272,14 @@ int SocialOdometryMemory::receive(const std::vector<ReceivedMessage>& messages,
     contact.aggregated |= bit;
     const Vec2 p_robot = receive_area(m.shared, r.range_m, r.bearing_rad);
     const Belief received{to_odometric(pose_at_send, p_robot), m.confidence};
+    if (nest_aggregation_ == NestAggregation::kOncePerVisit && m.area == Area::kSource &&
+        on_nest) {
+      held_source_ = AreaState{};
+      held_source_->known = true;
+      held_source_->position = received.position;
+      held_source_->travelled_m = 1.0 / received.confidence;
+      continue;
+    }
     set(m.area, aggregate(mechanism, belief(m.area), received, beta, rng, wa_));
     ++answers;
   }

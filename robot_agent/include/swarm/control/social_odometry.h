@@ -135,6 +135,14 @@ struct AreaCrossings {
   std::array<bool, 2> exited{{false, false}};   ///< the robot left the area this step
 };
 
+/// When a robot aggregates the source estimates it hears in the nest
+/// (docs/social_odometry.md, section 9).
+enum class NestAggregation {
+  kEveryEncounter,  ///< every answer, once per neighbour and encounter (the default)
+  kOncePerVisit,    ///< while on the nest, only the last source answer heard is kept; it is
+                    ///< aggregated once, the tick after the robot leaves the nest
+};
+
 /// Default of SocialOdometryMemory's encounter gap: 10 ticks (1 s at 10 Hz).
 constexpr int kDefaultEncounterGapSteps = 10;
 
@@ -144,10 +152,14 @@ class SocialOdometryMemory {
  public:
   /// An encounter ends once its neighbour has gone unperceived for `encounter_gap_steps` ticks
   /// in a row (>= 0; 0: every answer is aggregated).
-  /// `wa` is the confidence rule of Weighted Average.
+  /// `wa` is the confidence rule of Weighted Average, `nest` when source answers heard on the
+  /// nest are aggregated.
   explicit SocialOdometryMemory(int encounter_gap_steps = kDefaultEncounterGapSteps,
-                                WaConfidence wa = WaConfidence::kMean)
-      : encounter_gap_steps_(encounter_gap_steps < 0 ? 0 : encounter_gap_steps), wa_(wa) {}
+                                WaConfidence wa = WaConfidence::kMean,
+                                NestAggregation nest = NestAggregation::kEveryEncounter)
+      : encounter_gap_steps_(encounter_gap_steps < 0 ? 0 : encounter_gap_steps),
+        wa_(wa),
+        nest_aggregation_(nest) {}
   /// Forgets everything (estimates, last visited area, pending calls, encounters).
   void reset();
 
@@ -179,7 +191,11 @@ class SocialOdometryMemory {
   /// for compose(). Answers addressed to `self` are changed to the odometric frame with
   /// `pose_at_send` (this robot's odometric pose when the messages were measured, i.e. at the
   /// previous tick) and aggregated with `mechanism`, each sender's answer about an area once per
-  /// encounter. Returns the number of answers aggregated. Call once per tick.
+  /// encounter. With NestAggregation::kOncePerVisit a source answer received while on the nest
+  /// is not aggregated but kept (the last one replaces the earlier ones, and ages with the
+  /// robot's travel like an estimate); the first receive() after the robot has left the nest
+  /// aggregates it, before the frame's answers. Returns the number of answers aggregated
+  /// (the kept one included when it is aggregated). Call once per tick.
   int receive(const std::vector<ReceivedMessage>& messages,
               const std::vector<NeighbourReading>& neighbours, RobotId self,
               const Pose& pose_at_send, Aggregation mechanism, double beta, Rng& rng);
@@ -217,7 +233,9 @@ class SocialOdometryMemory {
 
   int encounter_gap_steps_;
   WaConfidence wa_;
+  NestAggregation nest_aggregation_;
   std::array<AreaState, 2> areas_{};
+  std::optional<AreaState> held_source_;  // kOncePerVisit: last source answer heard on the nest
   std::optional<Area> last_visited_;
   std::vector<Call> calls_;
   std::vector<Contact> contacts_;  // sorted by id

@@ -112,8 +112,17 @@ void SocialOdometryAgent::init(const ControllerContext& context, const nlohmann:
                              : std::string("mean");
   if (wa != "mean" && wa != "sum")
     throw std::invalid_argument(prefix + "wa_confidence must be mean or sum (got " + wa + ")");
-  memory_ = SocialOdometryMemory(encounter_gap_steps,
-                                 wa == "sum" ? WaConfidence::kSum : WaConfidence::kMean);
+  // Declared by the navigation controller only: absent, every encounter.
+  const std::string nest = params.contains("nest_aggregation")
+                               ? params.at("nest_aggregation").get<std::string>()
+                               : std::string("every_encounter");
+  if (nest != "every_encounter" && nest != "once_per_visit")
+    throw std::invalid_argument(prefix +
+                                "nest_aggregation must be every_encounter or once_per_visit (got " +
+                                nest + ")");
+  memory_ = SocialOdometryMemory(
+      encounter_gap_steps, wa == "sum" ? WaConfidence::kSum : WaConfidence::kMean,
+      nest == "once_per_visit" ? NestAggregation::kOncePerVisit : NestAggregation::kEveryEncounter);
 
   const int tau_steps = params.at("tau_steps").get<int>();
   const double rho = params.at("rho").get<double>();

@@ -1,5 +1,8 @@
 #include "swarm/studies/social_odometry/social_odometry_navigation_controller.h"
 
+#include <cmath>
+#include <stdexcept>
+
 namespace swarm {
 
 namespace {
@@ -24,7 +27,16 @@ const char* SocialOdometryNavigationController::state_name(State state) {
 }
 
 std::vector<ParamSpec> SocialOdometryNavigationController::parameters() const {
-  return SocialOdometryAgent::study1_parameters();
+  std::vector<ParamSpec> p = SocialOdometryAgent::study1_parameters();
+  p.push_back(choice_param("nest_exit", "straight", {"straight", "toward_next"},
+                           "after storing the nest: straight to the source (spec 3.3), or "
+                           "toward_next: round the nest's rim when the source lies behind "
+                           "(spec 3.5)"));
+  p.push_back(choice_param("nest_aggregation", "every_encounter",
+                           {"every_encounter", "once_per_visit"},
+                           "source answers heard on the nest: every one (once per encounter), "
+                           "or once_per_visit: only the last one, on leaving the nest (spec 3.5)"));
+  return p;
 }
 
 TelemetrySpec SocialOdometryNavigationController::telemetry_spec() const {
@@ -40,6 +52,11 @@ void SocialOdometryNavigationController::init(const ControllerContext& context) 
   nlohmann::json params = default_params();
   if (context.params.is_object()) params.update(context.params);
   agent_.init(context, params, kName);
+  const std::string exit = params.at("nest_exit").get<std::string>();
+  if (exit != "straight" && exit != "toward_next")
+    throw std::invalid_argument(std::string(kName) +
+                                ": nest_exit must be straight or toward_next (got " + exit + ")");
+  toward_next_ = exit == "toward_next";
   reset();
 }
 
@@ -49,6 +66,9 @@ void SocialOdometryNavigationController::reset() {
   leave_heading_rad_ = 0.0;
   trip_stage_ = 0;
   round_trips_ = 0;
+  on_rim_ = false;
+  rim_radius_m_ = 0.0;
+  rim_side_ = 1.0;
 }
 
 bool SocialOdometryNavigationController::needs_true_pose() const {
@@ -58,6 +78,36 @@ bool SocialOdometryNavigationController::needs_true_pose() const {
 void SocialOdometryNavigationController::enter_leave(State leave) {
   state_ = leave;
   leave_heading_rad_ = agent_.pose().theta_rad;
+}
+
+void SocialOdometryNavigationController::start_rim() {
+  const Vec2 nest = agent_.memory().belief(Area::kNest).position;
+  const Vec2 source = agent_.memory().belief(Area::kSource).position;
+  const Vec2 out = Vec2(agent_.pose().x_m, agent_.pose().y_m) - nest;
+  rim_radius_m_ = out.norm() + agent_.context().spec.radius_m;
+  const Vec2 ahead = source - Vec2(agent_.pose().x_m, agent_.pose().y_m);
+  // Only when the source lies behind and outside the rim (a source estimate inside it is
+  // never "ahead" of a robot going round).
+  on_rim_ = ahead.dot(out) < 0.0 && (source - nest).norm() > rim_radius_m_;
+  const Vec2 to_source = source - nest;
+  rim_side_ = out.x() * to_source.y() - out.y() * to_source.x() >= 0.0 ? 1.0 : -1.0;
+}
+
+Vec2 SocialOdometryNavigationController::rim_goal() {
+  const Vec2 nest = agent_.memory().belief(Area::kNest).position;
+  const Vec2 source = agent_.memory().belief(Area::kSource).position;
+  const Vec2 x = Vec2(agent_.pose().x_m, agent_.pose().y_m);
+  const Vec2 out = x - nest;
+  const double r = out.norm();
+  if ((source - x).dot(out) >= 0.0 || (source - nest).norm() <= rim_radius_m_ || r <= 0.0) {
+    on_rim_ = false;  // the source lies ahead (or can no longer): straight to it
+    return agent_.goal_to(Area::kSource);
+  }
+  // Tangent on the source's side, plus a radial pull back to the rim's radius.
+  const Vec2 u = out / r;
+  const Vec2 tangent = rim_side_ * Vec2(-u.y(), u.x());
+  const Vec2 d = tangent + 2.0 * (rim_radius_m_ - r) / rim_radius_m_ * u;
+  return agent_.goal_along(std::atan2(d.y(), d.x()));
 }
 
 void SocialOdometryNavigationController::update_state(const AreaCrossings& crossings) {
@@ -108,7 +158,10 @@ void SocialOdometryNavigationController::update_state(const AreaCrossings& cross
         if (!memory.inside(Area::kSource)) state_ = both ? State::kGoHome : State::kExplore;
         break;
       case State::kLeaveHome:
-        if (!memory.inside(Area::kNest)) state_ = both ? State::kGoToSource : State::kExplore;
+        if (!memory.inside(Area::kNest)) {
+          state_ = both ? State::kGoToSource : State::kExplore;
+          if (toward_next_ && both) start_rim();
+        }
         break;
     }
     if (state_ == before) break;
@@ -117,6 +170,7 @@ void SocialOdometryNavigationController::update_state(const AreaCrossings& cross
 
 ActuatorCommand SocialOdometryNavigationController::step(const SensorFrame& frame) {
   update_state(agent_.begin_step(frame));
+  if (state_ != State::kGoToSource) on_rim_ = false;
   Vec2 goal = Vec2::Zero();
   std::uint8_t needs = 0;
   switch (state_) {
@@ -125,7 +179,7 @@ ActuatorCommand SocialOdometryNavigationController::step(const SensorFrame& fram
       needs = agent_.missing();
       break;
     case State::kGoToSource:
-      goal = agent_.goal_to(Area::kSource);
+      goal = on_rim_ ? rim_goal() : agent_.goal_to(Area::kSource);
       needs = kNeedSource;
       break;
     case State::kLeaveHome:

@@ -667,3 +667,134 @@ TEST_CASE("reset restores the post-init state of the social odometry controllers
     CHECK(run() == first);
   }
 }
+
+// ---- Leave Home variants (spec 3.5) -------------------------------------------------------
+
+TEST_CASE("once_per_visit aggregates only the last source answer heard on the nest, on leaving",
+          "[social][encounter][nest]") {
+  // Own source (10, 0) at d = 4 m (c = 1/4). On the nest, neighbours 7 then 8 answer the source
+  // at (2, 0) and (4, 0), c = 1/4 each. The robot then travels 1 m and leaves the nest.
+  // every_encounter (Weighted Average, mean): (10 + 2) / 2 = 6, then (6 + 4) / 2 = 5 at once.
+  // once_per_visit: nothing on the nest; on leaving, (4, 0) aged to d = 5 m (c = 1/5) meets the
+  // own (10, 0) at d = 5 m: (7, 0), c = 1/5. An answer heard off the nest is aggregated at once.
+  for (const NestAggregation rule : {NestAggregation::kEveryEncounter, NestAggregation::kOncePerVisit}) {
+    const bool once = rule == NestAggregation::kOncePerVisit;
+    SocialOdometryMemory mem(kDefaultEncounterGapSteps, WaConfidence::kMean, rule);
+    mem.store(Area::kSource, Vec2(10, 0));
+    mem.travel(4.0);
+    mem.observe_ground(GroundColour::kBlack, Vec2(0, 0));  // on the nest
+    REQUIRE(mem.inside(Area::kNest));
+    Rng rng(1);
+    const auto wa = Aggregation::kWeightedAverage;
+    CHECK(mem.receive({answer_from(7, 3, Area::kSource, 1.5, 0.25)}, {seen(7)}, 3, Pose{}, wa, 0,
+                      rng) == (once ? 0 : 1));
+    CHECK(mem.receive({answer_from(8, 3, Area::kSource, 3.5, 0.25)}, {seen(7), seen(8)}, 3,
+                      Pose{}, wa, 0, rng) == (once ? 0 : 1));
+    CHECK(mem.belief(Area::kSource).position.x() == Approx(once ? 10.0 : 5.0).margin(1e-3));
+    // A nest answer on the nest is aggregated at once with either rule: (0, 0) at c = 100 and
+    // (1, 0) at c = 100 average to (0.5, 0).
+    CHECK(mem.receive({answer_from(9, 3, Area::kNest, 0.5, 100.0)}, {seen(9)}, 3, Pose{}, wa, 0,
+                      rng) == 1);
+    CHECK(mem.belief(Area::kNest).position.x() == Approx(0.5).margin(1e-3));
+    mem.travel(1.0);
+    mem.observe_ground(GroundColour::kWhite, Vec2(1, 0));  // leaves the nest
+    REQUIRE_FALSE(mem.inside(Area::kNest));
+    CHECK(mem.receive({}, {}, 3, Pose{}, wa, 0, rng) == (once ? 1 : 0));
+    CHECK(mem.belief(Area::kSource).position.x() == Approx(once ? 7.0 : 5.0).margin(1e-3));
+    CHECK(mem.belief(Area::kSource).confidence == Approx(once ? 0.2 : 0.2).epsilon(1e-3));
+    CHECK(mem.receive({}, {}, 3, Pose{}, wa, 0, rng) == 0);  // once per visit
+    // Off the nest: neighbour 10 answers (2, 0) at c = 1/5; aggregated at once with either rule.
+    CHECK(mem.receive({answer_from(10, 3, Area::kSource, 1.5, 0.2)}, {seen(10)}, 3, Pose{}, wa, 0,
+                      rng) == 1);
+    CHECK(mem.belief(Area::kSource).position.x() == Approx(once ? 4.5 : 3.5).margin(1e-3));
+  }
+}
+
+namespace {
+
+/// What a robot did after it first left the nest, in a kinematic world without noise: nest
+/// disc (0, 0) radius 0.5, source disc (3, 0) radius 0.5 (context_with()), the robot starting at
+/// (1, 0) facing the source, perfect information (both areas known from the start).
+struct AfterNestExit {
+  bool left_nest = false;        // it crossed the nest once (go home -> leave home -> out)
+  double exit_x = 0.0;           // where it came out, world x
+  bool re_entered = false;       // it drove onto the nest again before reaching the source
+  bool reached_source = false;   // it reached the source again
+  double closest_m = 1e9;        // its closest distance to the nest centre meanwhile
+};
+
+AfterNestExit drive_through_nest(const std::string& nest_exit) {
+  SocialOdometryNavigationController c;
+  nlohmann::json params = c.default_params();
+  params["aggregation"] = "pi";
+  params["nest_exit"] = nest_exit;
+  c.init(context_with(params));
+  Odometry body(default_robot_spec(RobotKind::kMarxbot).wheel_base_m);
+  AfterNestExit out;
+  ActuatorCommand last;
+  bool on_nest = false;
+  for (int t = 0; t < 3000 && !out.reached_source; ++t) {
+    body.integrate(last.left_mps * 0.1, last.right_mps * 0.1);
+    const Vec2 p = body.position() + Vec2(1.0, 0.0);
+    const bool nest = p.norm() <= 0.5;
+    const bool source = (p - Vec2(3.0, 0.0)).norm() <= 0.5;
+    SensorFrame f;
+    f.tick = static_cast<Tick>(t);
+    f.odometry_left_m = last.left_mps * 0.1;
+    f.odometry_right_m = last.right_mps * 0.1;
+    f.ground = nest ? GroundColour::kBlack : (source ? GroundColour::kGrey : GroundColour::kWhite);
+    f.has_true_pose = true;
+    f.true_pose = Pose{p.x(), p.y(), body.pose().theta_rad};
+    if (out.left_nest) {
+      out.closest_m = std::min(out.closest_m, p.norm());
+      out.re_entered = out.re_entered || nest;
+      out.reached_source = source;
+    } else if (on_nest && !nest) {
+      out.left_nest = true;
+      out.exit_x = p.x();
+    }
+    on_nest = nest;
+    last = c.step(f);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("toward_next leaves round the nest's rim when the source lies behind",
+          "[social][controller][nest]") {
+  // The robot comes home from the source at (3, 0) along -x, crosses the nest straight and comes
+  // out on the far side (x = -0.5) with the source behind it. straight (spec 3.3): it turns back
+  // and crosses the nest again. toward_next: it goes round the rim, at its exit distance plus
+  // its body radius (0.5 + 0.085 m), until the source lies ahead (cos of its angle on the rim
+  // >= 0.585 / 3, at about 79 deg), then heads for the source without touching the nest.
+  const AfterNestExit straight = drive_through_nest("straight");
+  const AfterNestExit rim = drive_through_nest("toward_next");
+  for (const AfterNestExit* r : {&straight, &rim}) {
+    REQUIRE(r->left_nest);
+    CHECK(r->exit_x < -0.4);  // the far side
+    CHECK(r->reached_source);
+  }
+  CHECK(straight.re_entered);
+  CHECK(straight.closest_m < 0.3);  // back through the nest
+  CHECK_FALSE(rim.re_entered);
+  CHECK(rim.closest_m > 0.5);
+  CHECK(rim.closest_m < 0.6);
+}
+
+TEST_CASE("the Leave Home variants are parameters with the spec's defaults",
+          "[social][controller][nest]") {
+  SocialOdometryNavigationController c;
+  const nlohmann::json d = c.default_params();
+  CHECK(d.at("nest_exit") == "straight");
+  CHECK(d.at("nest_aggregation") == "every_encounter");
+  for (const char* key : {"nest_exit", "nest_aggregation"}) {
+    nlohmann::json params = d;
+    params[key] = "sideways";
+    CHECK_THROWS_AS(c.init(context_with(params)), std::invalid_argument);
+  }
+  nlohmann::json params = d;
+  params["nest_exit"] = "toward_next";
+  params["nest_aggregation"] = "once_per_visit";
+  CHECK_NOTHROW(c.init(context_with(params)));
+}

@@ -32,6 +32,9 @@ constexpr int kStudy1TauSteps = 150;
 /// - wa_confidence ("mean" | "sum", "mean"; declared by study1_parameters() only): the
 ///   confidence Weighted Average gives the average: (c_j + c_i) / 2 as in spec 3.2, or c_j + c_i
 ///   (not the spec's; docs/social_odometry.md, section 7, says why it exists).
+/// - nest_aggregation ("every_encounter" | "once_per_visit", "every_encounter"; declared by the
+///   navigation controller only): once_per_visit aggregates, per nest visit, only the last
+///   source answer heard on the nest, when the robot leaves it (spec 3.5, NestAggregation).
 /// - tau_steps (int, 10; study 1: 150), rho (double, 0.0): random walk of the explore state
 ///   (spec 2; the e-puck renews its direction every 5 tau steps); 150 is calibrated against
 ///   study 1's timing (docs/social_odometry.md).

@@ -29,8 +29,16 @@ namespace swarm {
 ///   last visited area. With "pi" nothing is broadcast.
 ///
 /// Parameters: SocialOdometryAgent::study1_parameters() (aggregation, beta, pi_source,
-/// communicate, encounter_gap_steps = 10, tau_steps = 150, rho, weight_goal, weight_long_range,
-/// weight_short_range, avoidance_range_m, base_speed_mps, arrival_radius_m).
+/// communicate, encounter_gap_steps = 10, wa_confidence = mean, tau_steps = 150, rho,
+/// weight_goal, weight_long_range, weight_short_range, avoidance_range_m, base_speed_mps,
+/// arrival_radius_m), plus the two Leave Home variants of spec 3.5 (defaults: the spec's):
+/// - nest_exit ("straight" | "toward_next", "straight"): with toward_next, a robot that leaves
+///   the nest with its source estimate behind it (the source's direction from the robot points
+///   back towards the nest estimate: (s - x) . (x - n) < 0) drives round the nest's rim, on the
+///   side of the source, at its exit distance from the nest estimate plus its body radius,
+///   until the source lies ahead ((s - x) . (x - n) >= 0), then heads straight for it.
+/// - nest_aggregation ("every_encounter" | "once_per_visit", "every_encounter"):
+///   SocialOdometryAgent, NestAggregation.
 class SocialOdometryNavigationController : public Controller {
  public:
   /// Scenario name of this controller.
@@ -66,11 +74,17 @@ class SocialOdometryNavigationController : public Controller {
  private:
   void update_state(const AreaCrossings& crossings);
   void enter_leave(State leave);
+  void start_rim();
+  Vec2 rim_goal();
 
   SocialOdometryAgent agent_;
   State state_ = State::kExplore;
   double leave_heading_rad_ = 0.0;  // odometric direction kept while crossing an area
   int trip_stage_ = 0;              // 0: -, 1: left the nest, 2: then left the source
+  bool toward_next_ = false;        // nest_exit: toward_next
+  bool on_rim_ = false;             // going round the nest's rim towards the source
+  double rim_radius_m_ = 0.0;       // distance kept from the nest estimate on the rim
+  double rim_side_ = 1.0;           // +1: counter-clockwise round the nest, -1: clockwise
   std::uint32_t round_trips_ = 0;
 };
 
