@@ -1,6 +1,8 @@
 # Study 1, items, single source (spec/behaviours.md section 6): one source of items at 6.5 m,
 # replenishment rate 0.1, 0.5 or 1.0 items/s, 5 to 23 robots per metre of path
 # (N = density x 6.5 m). The spec gives no trial count: 50 trials per configuration.
+# Mechanisms: HS, RS, and Weighted Average with both confidence rules of spec 3.5, side by side
+# (WA: the spec's (c_j + c_i) / 2, the default; WA-sum: c_j + c_i).
 name: items_single_source
 scenario: ../../scenarios/study1/items_single_source.yaml
 seed: 1
@@ -10,7 +12,11 @@ set:
 grid:
   sources[0].rate_per_s: [0.1, 0.5, 1.0]
   $density_per_m: [5, 8, 11, 14, 17, 20, 23]
-  controller.params.aggregation: [hs, rs, wa]
+  $mechanism:
+    hs: {controller.params.aggregation: hs}
+    rs: {controller.params.aggregation: rs}
+    wa: {controller.params.aggregation: wa, controller.params.wa_confidence: mean}
+    wa-sum: {controller.params.aggregation: wa, controller.params.wa_confidence: sum}
 derive:
   robots.count: round($density_per_m * sources[0].distance_m)
 quick: {replications: 2, duration_s: 60}

@@ -3,6 +3,8 @@
 # the seed; 1000 trials per condition and mechanism, the same seeds across mechanisms and
 # conditions. Measures: robots committed to each source over time, round trips, switches.
 # PI is left out: it knows one source only, so it makes no choice between two.
+# Mechanisms: HS, RS, and Weighted Average with both confidence rules of spec 3.5, side by side
+# (WA: the spec's (c_j + c_i) / 2, the default; WA-sum: c_j + c_i).
 name: two_sources
 seed: 1
 replications: 1000
@@ -11,5 +13,9 @@ conditions:
   - {name: SL, scenario: ../../scenarios/study1/two_sources_SL.yaml}
   - {name: LL, scenario: ../../scenarios/study1/two_sources_LL.yaml}
 grid:
-  controller.params.aggregation: [hs, rs, wa]
+  $mechanism:
+    hs: {controller.params.aggregation: hs}
+    rs: {controller.params.aggregation: rs}
+    wa: {controller.params.aggregation: wa, controller.params.wa_confidence: mean}
+    wa-sum: {controller.params.aggregation: wa, controller.params.wa_confidence: sum}
 quick: {replications: 2, duration_s: 60}
