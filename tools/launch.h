@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "swarm/exit_codes.h"
+
 namespace swarm {
 
 /// Registers `swarm launch` on `app`; run() executes it when it was chosen.
@@ -16,7 +18,7 @@ class LaunchCommand {
   /// lease, and none joined (docs/performance.md, "Past 100 agents").
   static constexpr int kJoiningPerCore = 32;
   /// Exit code of an agent the world refused, and of a launch one of whose agents was refused.
-  static constexpr int kAgentRefused = 3;
+  static constexpr int kAgentRefused = kExitRefused;
 
   /// Adds the subcommand and its options to `app`.
   void add_to(CLI::App& app);

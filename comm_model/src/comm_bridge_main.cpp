@@ -14,6 +14,8 @@
 #include <optional>
 
 #include "swarm/comm/comm_model.h"
+#include "swarm/command_line.h"
+#include "swarm/exit_codes.h"
 #include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
@@ -92,7 +94,7 @@ class Bridge : public dds::DataReaderListener {
 
   // Runs until the world says the run is finished or a signal arrives.
   int run() {
-    if (!connect()) return gave_up() ? idl::kExitGaveUp : 130;
+    if (!connect()) return gave_up() ? kExitGaveUp : kExitInterrupted;
     std::unique_lock<std::mutex> lock(mutex_);
     while (!g_stop && !finished_) {
       changed_.wait_for(lock, std::chrono::milliseconds(100));
@@ -113,7 +115,7 @@ class Bridge : public dds::DataReaderListener {
                     "comm bridge: {}: starting over with a new participant", *why);
         connected_ = false;
         lock.unlock();
-        if (!connect()) return gave_up() ? idl::kExitGaveUp : 130;
+        if (!connect()) return gave_up() ? kExitGaveUp : kExitInterrupted;
         lock.lock();
         params_.reset();
         early_states_.clear();
@@ -122,7 +124,7 @@ class Bridge : public dds::DataReaderListener {
       }
     }
     spdlog::info("comm bridge: routed {} ticks", ticks_);
-    return g_stop ? 130 : 0;
+    return g_stop ? kExitInterrupted : kExitOk;
   }
 
  private:
@@ -217,7 +219,7 @@ int main(int argc, char** argv) {
   app.add_option("--log", log_file, "Log file");
   double give_up_s = idl::kDefaultGiveUpS;
   app.add_option("--give-up-after", give_up_s, idl::kGiveUpHelp)->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = swarm::parse_command_line(app, argc, argv)) return *rc;
   idl::setup_process_logging("comm_bridge", log_file);
   signal(SIGINT, [](int) { g_stop = true; });
   signal(SIGTERM, [](int) { g_stop = true; });
@@ -226,6 +228,6 @@ int main(int argc, char** argv) {
     return bridge.run();
   } catch (const std::exception& e) {
     spdlog::error("comm bridge: {}", e.what());
-    return 1;
+    return kExitFailed;
   }
 }

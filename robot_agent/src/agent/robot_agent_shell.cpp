@@ -20,6 +20,8 @@
 
 #include "swarm/agent/agent_shell.h"
 #include "swarm/agent/robot_agent_shell.h"
+#include "swarm/command_line.h"
+#include "swarm/exit_codes.h"
 #include "swarm/control/controller.h"
 #include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
@@ -36,7 +38,6 @@ using namespace swarm;
 using Clock = std::chrono::steady_clock;
 namespace dds = idl::dds;
 
-constexpr int kExitRefused = kExitAgentRefused;
 std::atomic<bool> g_stop{false};
 
 template <typename Sample>
@@ -114,7 +115,7 @@ class Agent : public AgentLink {
 
   // Runs until the world says the run is finished (0), the join is refused (3) or a signal.
   int run() {
-    if (!connect()) return gave_up() ? idl::kExitGaveUp : 130;
+    if (!connect()) return gave_up() ? kExitGaveUp : kExitInterrupted;
     std::unique_lock<std::mutex> lock(mutex_);
     while (!g_stop) {
       changed_.wait_for(lock, std::chrono::milliseconds(100));
@@ -166,7 +167,7 @@ class Agent : public AgentLink {
                     "robot {}: {}: starting over with a new participant", id_, *why);
         connected_ = false;
         lock.unlock();
-        if (!connect()) return gave_up() ? idl::kExitGaveUp : 130;
+        if (!connect()) return gave_up() ? kExitGaveUp : kExitInterrupted;
         lock.lock();
         config_.reset();
         scenario_.reset();
@@ -188,7 +189,7 @@ class Agent : public AgentLink {
         last_join_ = Clock::time_point{};
       }
     }
-    return 130;
+    return kExitInterrupted;
   }
 
   // AgentLink: the driver's calls from its own threads.
@@ -522,7 +523,7 @@ int swarm::run_robot_agent(int argc, char** argv) {
   CLI::App app{"swarmsim robot agent: one robot's controller over Fast DDS"};
   AgentShellOptions options;
   add_agent_shell_options(app, options);
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = parse_command_line(app, argc, argv)) return *rc;
   InProcessDriver driver;
   return run_agent_shell(options, driver, "robot_agent");
 }
