@@ -20,6 +20,8 @@
 #include <thread>
 
 #include "host_plan.h"
+#include "swarm/command_line.h"
+#include "swarm/exit_codes.h"
 #include "swarm/idl/join_timeout.h"
 #include "swarm/idl/participant_ids.h"
 #include "swarm/idl/security_files.h"
@@ -120,7 +122,7 @@ void LaunchCommand::add_to(CLI::App& app) {
       "launch", "Distributed run on this machine: world server, comm bridge, one agent per robot");
   command_->add_option("scenario", scenario_, "Scenario file (YAML)")->required();
   command_->add_option("--set", sets_, "Override a scenario value: key.path=value (repeatable)");
-  command_->add_option("--seed", seed_, "Run seed (same as --set seed=N)");
+  add_seed_option(*command_, seed_, "Run seed (same as --set seed=N)");
   command_->add_option("--duration", duration_s_, "Simulated duration in seconds");
   command_->add_option("--out", out_, "Run directory (default runs/<scenario>-seed<N>-launch)");
   command_->add_flag("--record", record_,
@@ -157,7 +159,7 @@ std::optional<int> LaunchCommand::run() {
     std::fprintf(stderr, "launch: --threads does not apply to a distributed run: every robot's "
                  "controller runs in its own process and the world server steps physics on one "
                  "thread (use swarm run --threads K in process)\n");
-    return 2;
+    return kExitBadInput;
   }
   std::vector<std::string> sets = sets_;
   if (seed_) sets.push_back("seed=" + std::to_string(*seed_));
@@ -168,7 +170,7 @@ std::optional<int> LaunchCommand::run() {
     firmware = parse_firmware(firmware_, sc.robots.count);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "launch: %s\n", e.what());
-    return 2;
+    return kExitBadInput;
   }
   std::string out =
       out_.empty() ? "runs/" + fs::path(scenario_).stem().string() + "-seed" + std::to_string(sc.seed) +
@@ -180,14 +182,14 @@ std::optional<int> LaunchCommand::run() {
     if (!firmware.empty()) {
       std::fprintf(stderr, "launch: --firmware does not go with --hosts yet (a gateway's serial "
                    "line is a pseudo-terminal of the launching machine)\n");
-      return 2;
+      return kExitBadInput;
     }
     try {
       inventory = load_inventory(hosts_, sc.robots.count, bin.string());
     } catch (const InventoryError& e) {
       std::fprintf(stderr, "error: invalid hosts file (%zu problem%s):\n%s", e.problems().size(),
                    e.problems().size() == 1 ? "" : "s", e.what());
-      return 2;
+      return kExitBadInput;
     }
     out = fs::absolute(out).string();  // a prefix may change the working directory (nsenter)
   }
@@ -196,7 +198,7 @@ std::optional<int> LaunchCommand::run() {
   if (domain < 0 || domain > idl::kMaxDomainId) {
     std::fprintf(stderr, "launch: DDS domain %d is out of range 0..%d (each domain takes 1000 ports "
                  "from 7400)\n", domain, idl::kMaxDomainId);
-    return 2;
+    return kExitBadInput;
   }
   // More agent processes per core than were ever tried on our 2-core test machine (320 joined
   // there, in about 75 s): say so before starting them.
@@ -220,7 +222,7 @@ std::optional<int> LaunchCommand::run() {
       std::fprintf(stderr,
                    "launch: --security %s lacks credentials (deploy/make_security.sh %s %d):\n%s",
                    security_.c_str(), security_.c_str(), sc.robots.count, problems.c_str());
-      return 2;
+      return kExitBadInput;
     }
   }
   make_run_dir(out + "/logs");

@@ -17,7 +17,9 @@
 #include <string>
 #include <vector>
 
+#include "swarm/command_line.h"
 #include "swarm/control/controller.h"
+#include "swarm/exit_codes.h"
 #include "swarm/idl/participant_ids.h"
 #include "swarm/scenario/scenario.h"
 #include "swarm/run/simulation.h"
@@ -30,8 +32,6 @@ namespace fs = std::filesystem;
 extern char** environ;
 
 namespace {
-
-constexpr int kExitScenarioError = 2;
 
 // Prints a one-line progress bar on stderr when it is a terminal, at most 5 times a second.
 class ProgressBar {
@@ -76,7 +76,7 @@ struct ScenarioArgs {
   void add_to(CLI::App* app) {
     app->add_option("scenario", path, "Scenario file (YAML)")->required();
     app->add_option("--set", sets, "Override a scenario value: key.path=value (repeatable)");
-    app->add_option("--seed", seed, "Run seed (same as --set seed=N)");
+    swarm::add_seed_option(*app, seed, "Run seed (same as --set seed=N)");
     app->add_option("--duration", duration_s, "Simulated duration in seconds");
   }
   swarm::Scenario load() const {
@@ -117,7 +117,7 @@ int cmd_list_params(const std::string& name) {
     std::string known;
     for (const auto& n : swarm::controller_names()) known += (known.empty() ? "" : ", ") + n;
     std::cerr << "swarm check: no controller named '" << name << "' (known: " << known << ")\n";
-    return kExitScenarioError;
+    return swarm::kExitBadInput;
   }
   std::printf("controller %s: parameters (controller.params.*)\n", name.c_str());
   std::printf("  %-22s %-8s %-10s %-24s %-6s %s\n", "name", "type", "default", "allowed", "unit",
@@ -285,6 +285,20 @@ int cmd_bench_launch(const std::string& scenario, const std::string& agents, dou
   return 0;
 }
 
+// `swarm WORD ...` where WORD is no command: named, with the commands there are (CLI11 would
+// report that a subcommand is required).
+std::optional<int> unknown_command(CLI::App& app, int argc, char** argv) {
+  if (argc < 2 || argv[1][0] == '-') return std::nullopt;
+  std::string names;
+  for (const CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+    if (sub->get_name() == argv[1]) return std::nullopt;
+    names += (names.empty() ? "" : ", ") + sub->get_name();
+  }
+  std::cerr << "swarm: unknown command '" << argv[1] << "' (commands: " << names
+            << "; swarm --help)\n";
+  return swarm::kExitBadInput;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -314,7 +328,7 @@ int main(int argc, char** argv) {
       "check", "Validate a scenario and print it resolved, or list a controller's parameters");
   check->add_option("scenario", check_args.path, "Scenario file (YAML)");
   check->add_option("--set", check_args.sets, "Override a scenario value: key.path=value (repeatable)");
-  check->add_option("--seed", check_args.seed, "Run seed (same as --set seed=N)");
+  swarm::add_seed_option(*check, check_args.seed, "Run seed (same as --set seed=N)");
   check->add_option("--duration", check_args.duration_s, "Simulated duration in seconds");
   check->add_option("--list-params", list_params,
                     "Print the parameters of CONTROLLER (name, type, default, allowed values, unit, "
@@ -361,7 +375,8 @@ int main(int argc, char** argv) {
   swarm::view::ViewCommand view_command;
   view_command.add_to(app);
 
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = unknown_command(app, argc, argv)) return *rc;
+  if (const auto rc = swarm::parse_command_line(app, argc, argv)) return *rc;
   try {
     if (const auto rc = experiment_commands.run()) return *rc;
     if (const auto rc = launch_command.run()) return *rc;
@@ -372,7 +387,7 @@ int main(int argc, char** argv) {
       if (list_params) return cmd_list_params(*list_params);
       if (check_args.path.empty()) {
         std::cerr << "swarm check: give a scenario file, or --list-params CONTROLLER\n";
-        return kExitScenarioError;
+        return swarm::kExitBadInput;
       }
       std::cout << swarm::to_yaml(check_args.load());
       return 0;
@@ -395,10 +410,13 @@ int main(int argc, char** argv) {
     }
   } catch (const swarm::ScenarioError& e) {
     print_scenario_error(e);
-    return kExitScenarioError;
+    return swarm::kExitBadInput;
+  } catch (const swarm::BadInput& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return swarm::kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
-    return 1;
+    return swarm::kExitFailed;
   }
-  return 0;
+  return swarm::kExitOk;
 }

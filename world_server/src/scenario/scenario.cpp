@@ -13,6 +13,7 @@
 #include <unordered_map>
 
 #include "swarm/control/controller.h"
+#include "swarm/scenario/input_file.h"
 #include "swarm/robot/geometry.h"
 #include "swarm/robot/random.h"
 
@@ -627,6 +628,13 @@ void apply_overrides(YAML::Node root, const std::vector<std::string>& overrides,
       issues.push_back({"--set", 0, key_path, std::string("value is not valid YAML: ") + e.what()});
       continue;
     }
+    // An empty (or null) value reads as "not given", which every key takes as its default.
+    if (!value.IsDefined() || value.IsNull()) {
+      issues.push_back({"--set", 0, key_path,
+                        "no value after '=' (give " + key_path +
+                            "=VALUE; leave the override out for the default)"});
+      continue;
+    }
     YAML::Node node = root;
     bool ok = true;
     for (std::size_t i = 0; ok && i < parts.size(); ++i) {
@@ -883,16 +891,28 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& name,
   return read_guarded(load_tree(yaml_text, name), name, overrides, true);
 }
 
+struct ParsedScenario::Tree {
+  YAML::Node root;
+};
+
+ParsedScenario::ParsedScenario(const std::string& yaml_text, const std::string& name)
+    : tree_(std::make_shared<const Tree>(Tree{load_tree(yaml_text, name)})), name_(name) {}
+
+Scenario ParsedScenario::resolve(const std::vector<std::string>& overrides) const {
+  // Overrides are applied to the tree itself: each resolution gets its own copy.
+  return read_guarded(YAML::Clone(tree_->root), name_, overrides, true);
+}
+
 Scenario parse_scenario_without_controller(const std::string& yaml_text, const std::string& name) {
   return read_guarded(load_tree(yaml_text, name), name, {}, false);
 }
 
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
-  std::ifstream in(path);
-  if (!in) throw ScenarioError({{path, 0, "", "cannot open the scenario file"}});
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_scenario(ss.str(), path, overrides);
+  std::string text, problem;
+  if (!read_input_file(path, kMaxScenarioFileBytes, text, problem)) {
+    throw ScenarioError({{path, 0, "", "cannot open the scenario file: it " + problem}});
+  }
+  return parse_scenario(text, path, overrides);
 }
 
 std::string to_yaml(const Scenario& sc) {

@@ -18,6 +18,8 @@
 #include <sstream>
 #include <thread>
 
+#include "swarm/command_line.h"
+#include "swarm/exit_codes.h"
 #include "swarm/idl/cli.h"
 #include "swarm/idl/join_timeout.h"
 #include "swarm/idl/kept_segments.h"
@@ -39,8 +41,6 @@ using Clock = std::chrono::steady_clock;
 namespace dds = idl::dds;
 namespace rtps = eprosima::fastrtps::rtps;
 
-constexpr int kExitScenarioError = 2;
-constexpr int kExitAgentsMissing = 3;
 constexpr double kFirstTickDeadline_s = 10.0;  // lockstep deadline of tick 0
 // A step of the world's own work (not a wait for others) that lasts longer is a stall, logged.
 constexpr auto kStallLimit = std::chrono::milliseconds(500);
@@ -264,7 +264,7 @@ class DistributedWorld : public TickDriver {
     const auto start = Clock::now();
     publish_status(0);
     liveness_ = std::thread([this] { liveness(); });
-    if (!wait_for_participants()) return kExitAgentsMissing;
+    if (!wait_for_participants()) return kExitRefused;  // agents missing
     phase_ = 1;
     agents_.start_run();
     const auto first_tick = Clock::now();
@@ -304,7 +304,7 @@ class DistributedWorld : public TickDriver {
     }
     // Give agents a moment to see the finished status before the participant goes away.
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    return g_stop ? 130 : 0;
+    return g_stop ? kExitInterrupted : kExitOk;
   }
 
   // TickDriver: 1. frames of tick t to every active robot, with the deliveries of t-1; 2. the
@@ -806,7 +806,7 @@ int swarm::run_world_server(int argc, char** argv) {
   Options opt;
   app.add_option("scenario", opt.scenario, "Scenario file (YAML)")->required();
   app.add_option("--set", opt.sets, "Override a scenario value: key.path=value (repeatable)");
-  app.add_option("--seed", opt.seed, "Run seed");
+  add_seed_option(app, opt.seed, "Run seed");
   app.add_option("--duration", opt.duration_s, "Simulated duration in seconds");
   app.add_option("--out", opt.out, "Run directory to write");
   app.add_flag("--record", opt.record,
@@ -821,7 +821,7 @@ int swarm::run_world_server(int argc, char** argv) {
       "world's participants announce at least 10 s)");
   app.add_option("--join-timeout", opt.join_timeout_s, idl::kJoinTimeoutHelp);
   app.add_option("--log", opt.log_file, "Log file");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = parse_command_line(app, argc, argv)) return *rc;
   idl::setup_process_logging("world_server", opt.log_file);
   signal(SIGINT, [](int) { g_stop = true; });
   signal(SIGTERM, [](int) { g_stop = true; });
@@ -847,9 +847,9 @@ int swarm::run_world_server(int argc, char** argv) {
     return world.run();
   } catch (const ScenarioError& e) {
     std::cerr << "error: invalid scenario:\n" << e.what();
-    return kExitScenarioError;
+    return kExitBadInput;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
-    return 1;
+    return kExitFailed;
   }
 }

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
@@ -154,6 +155,21 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& name,
 /// controller's name, parameters and measures are taken as written, unchecked (parameters are
 /// left empty), so a bridge needs no controller registered to serve a run.
 Scenario parse_scenario_without_controller(const std::string& yaml_text, const std::string& name);
+/// A scenario text parsed once and resolved with many override lists (an experiment's runs):
+/// resolve(o) is parse_scenario(text, name, o) without reading the text again.
+class ParsedScenario {
+ public:
+  /// Parses `yaml_text`; throws ScenarioError when it is not YAML or not a map.
+  ParsedScenario(const std::string& yaml_text, const std::string& name);
+  /// The scenario with `overrides` applied; throws ScenarioError as parse_scenario does.
+  Scenario resolve(const std::vector<std::string>& overrides) const;
+
+ private:
+  struct Tree;
+  std::shared_ptr<const Tree> tree_;
+  std::string name_;
+};
+
 /// The resolved scenario as YAML: every default explicit; loads back to the same scenario.
 std::string to_yaml(const Scenario& scenario);
 
