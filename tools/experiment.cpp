@@ -23,13 +23,18 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <unordered_map>
 
 #include "export.h"
 #include "shell_words.h"
 #include "sweep.h"
+#include "swarm/command_line.h"
+#include "swarm/world/input_file.h"
+#include "swarm/world/scenario.h"
 
 namespace fs = std::filesystem;
 extern char** environ;
@@ -41,41 +46,140 @@ using KeyValues = std::vector<std::pair<std::string, std::string>>;
 
 // ---- Reading the experiment file -----------------------------------------------------------
 
+int line_of(const YAML::Node& at) { return at.IsDefined() ? at.Mark().line + 1 : 0; }
+
+[[noreturn]] void fail_at(const std::string& file, int line, const std::string& what) {
+  throw BadInput(file + (line > 0 ? ":" + std::to_string(line) : "") + ": " + what);
+}
+
 [[noreturn]] void fail(const std::string& file, const YAML::Node& at, const std::string& what) {
-  const int line = at.IsDefined() ? at.Mark().line + 1 : 0;
-  throw std::runtime_error(file + (line > 0 ? ":" + std::to_string(line) : "") + ": " + what);
+  fail_at(file, line_of(at), what);
 }
 
-// A YAML value as the text `--set key=value` takes: scalars as written, lists and maps in flow.
-std::string value_text(const YAML::Node& n) {
-  if (n.IsScalar()) return n.Scalar();
-  YAML::Emitter out;
-  out << YAML::Flow << n;
-  return out.c_str();
+// What a node is, for messages.
+std::string node_text(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "nothing";
+  if (n.IsSequence()) return "a list";
+  if (n.IsMap()) return "a map";
+  return "\"" + n.Scalar() + "\"";
 }
 
-// Refuses a key given twice in one map (YAML parsers keep one of them silently).
-void check_unique(const std::string& file, const YAML::Node& map, const std::string& what) {
-  std::vector<std::string> seen;
-  for (auto it = map.begin(); it != map.end(); ++it) {
-    const std::string key = it->first.as<std::string>();
-    if (std::find(seen.begin(), seen.end(), key) != seen.end()) {
-      fail(file, it->first, what + key + ": given twice");
+// Most YAML nodes the values of one experiment file may hold once its aliases are expanded
+// (each value is written out in full as a --set argument): a file of a few aliases cannot
+// expand to gigabytes.
+constexpr std::size_t kMaxValueNodes = 1000000;
+
+// Counts the nodes of `n`, aliases expanded, into `budget`; false once past kMaxValueNodes.
+bool count_nodes(const YAML::Node& n, std::size_t& budget) {
+  if (++budget > kMaxValueNodes) return false;
+  if (n.IsSequence()) {
+    for (const YAML::Node& c : n) {
+      if (!count_nodes(c, budget)) return false;
     }
-    seen.push_back(key);
+  } else if (n.IsMap()) {
+    for (auto it = n.begin(); it != n.end(); ++it) {
+      if (!count_nodes(it->first, budget) || !count_nodes(it->second, budget)) return false;
+    }
   }
+  return true;
 }
 
-KeyValues read_set(const std::string& file, const YAML::Node& n, const std::string& what) {
-  KeyValues kv;
-  if (!n.IsDefined() || n.IsNull()) return kv;
-  if (!n.IsMap()) fail(file, n, what + ": expected a map of key.path: value");
-  check_unique(file, n, what + ".");
-  for (auto it = n.begin(); it != n.end(); ++it) {
-    kv.emplace_back(it->first.as<std::string>(), value_text(it->second));
+// The reading of one experiment file: its name, for messages, and the nodes its values hold.
+struct FileReader {
+  std::string file;
+  std::size_t nodes = 0;
+
+  // A YAML value as the text `--set key=value` takes: scalars as written, lists and maps in
+  // flow; an empty value is refused (it would mean the default).
+  std::string value_text(const YAML::Node& n, const std::string& what, const YAML::Node& at) {
+    if (!n.IsDefined() || n.IsNull()) {
+      fail(file, at, what + ": no value (give one, or leave the key out for the default)");
+    }
+    if (!count_nodes(n, nodes)) {
+      fail(file, n, what + ": the values of this file expand to more than " +
+                        std::to_string(kMaxValueNodes) + " entries (aliases included)");
+    }
+    if (n.IsScalar()) return n.Scalar();
+    YAML::Emitter out;
+    out << YAML::Flow << n;
+    return out.c_str();
   }
-  return kv;
-}
+
+  std::string scalar(const YAML::Node& n, const std::string& what) {
+    if (!n.IsScalar()) fail(file, n, what + ": expected a plain value, got " + node_text(n));
+    return n.Scalar();
+  }
+
+  long long integer(const YAML::Node& n, const std::string& what, long long lo, long long hi) {
+    const std::string text = n.IsScalar() ? n.Scalar() : "";
+    long long v = 0;
+    const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (text.empty() || ec != std::errc() || p != text.data() + text.size() || v < lo || v > hi) {
+      fail(file, n, what + ": expected an integer from " + std::to_string(lo) + " to " +
+                        std::to_string(hi) + ", got " + node_text(n));
+    }
+    return v;
+  }
+
+  double number(const YAML::Node& n, const std::string& what) {
+    const std::string text = n.IsScalar() ? n.Scalar() : "";
+    double v = 0;
+    const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (text.empty() || ec != std::errc() || p != text.data() + text.size() || !std::isfinite(v)) {
+      fail(file, n, what + ": expected a finite number, got " + node_text(n));
+    }
+    return v;
+  }
+
+  // The key of map entry `it` of section `what` ("", "grid.", "conditions: "...).
+  template <typename Iterator>
+  std::string key(const Iterator& it, std::string what) {
+    if (!it->first.IsScalar() || it->first.Scalar().empty()) {
+      while (!what.empty() && (what.back() == '.' || what.back() == ' ' || what.back() == ':')) {
+        what.pop_back();
+      }
+      fail(file, it->first, (what.empty() ? "" : what + ": ") + "a key must be a plain name, got " +
+                                node_text(it->first));
+    }
+    return it->first.Scalar();
+  }
+
+  // Refuses a key given twice in one map (YAML parsers keep one of them silently), or a key
+  // that is not a plain name.
+  void check_unique(const YAML::Node& map, const std::string& what) {
+    std::set<std::string> seen;
+    for (auto it = map.begin(); it != map.end(); ++it) {
+      if (!seen.insert(key(it, what)).second) {
+        fail(file, it->first, what + it->first.Scalar() + ": given twice");
+      }
+    }
+  }
+
+  // Refuses keys of `map` not in `known`.
+  void check_known(const YAML::Node& map, const std::vector<std::string>& known,
+                   const std::string& what) {
+    std::string list;
+    for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+    for (auto it = map.begin(); it != map.end(); ++it) {
+      const std::string k = key(it, what);
+      if (std::find(known.begin(), known.end(), k) == known.end()) {
+        fail(file, it->first, what + k + ": unknown key (known: " + list + ")");
+      }
+    }
+  }
+
+  std::vector<Override> read_set(const YAML::Node& n, const std::string& what) {
+    std::vector<Override> kv;
+    if (!n.IsDefined() || n.IsNull()) return kv;
+    if (!n.IsMap()) fail(file, n, what + ": expected a map of key.path: value");
+    check_unique(n, what + ".");
+    for (auto it = n.begin(); it != n.end(); ++it) {
+      const std::string k = key(it, what + ".");
+      kv.push_back({k, value_text(it->second, what + "." + k, it->first), line_of(it->first)});
+    }
+    return kv;
+  }
+};
 
 std::string resolve_scenario(const fs::path& experiment_dir, const std::string& path) {
   fs::path p(path);
@@ -421,34 +525,67 @@ void merge_columns(std::vector<std::string>& columns, const KeyValues& row) {
   }
 }
 
-void write_plan(const fs::path& out, const Experiment& e, const std::vector<PlannedRun>& runs) {
+// True when files `a` and `b` hold the same bytes.
+bool same_file_contents(const fs::path& a, const fs::path& b) {
+  std::ifstream fa(a, std::ios::binary), fb(b, std::ios::binary);
+  if (!fa || !fb) return false;
+  char ba[65536], bb[65536];
+  for (;;) {
+    fa.read(ba, sizeof ba);
+    fb.read(bb, sizeof bb);
+    if (fa.gcount() != fb.gcount() || std::memcmp(ba, bb, static_cast<std::size_t>(fa.gcount())) != 0) {
+      return false;
+    }
+    if (!fa || !fb) return !fa && !fb;
+  }
+}
+
+// Writes out/experiment.json, the plan, one run at a time (the text json.dump(2) gives).
+void write_plan(const fs::path& out, const Experiment& e, const RunList& runs) {
   nlohmann::ordered_json j;
   j["name"] = e.name;
   j["file"] = fs::weakly_canonical(fs::absolute(e.file)).string();
   j["description"] = e.description;
   nlohmann::ordered_json grid = nlohmann::ordered_json::array();
   if (!e.conditions.empty()) grid.push_back("condition");
-  for (const auto& [k, v] : e.grid) grid.push_back(k[0] == '$' ? k.substr(1) : k);
+  for (const auto& g : e.grid) grid.push_back(g.key[0] == '$' ? g.key.substr(1) : g.key);
   nlohmann::ordered_json sampled = nlohmann::ordered_json::array();
   for (const auto& d : e.draws) sampled.push_back(d.key);
-  for (const auto& [k, x] : e.derive) sampled.push_back(k);
+  for (const auto& o : e.derive) sampled.push_back(o.key);
   j["condition_columns"] = grid;
   j["per_run_columns"] = sampled;
-  nlohmann::ordered_json list = nlohmann::ordered_json::array();
-  for (const auto& r : runs) {
-    nlohmann::ordered_json rj = run_record(r);
-    nlohmann::ordered_json cols = nlohmann::ordered_json::object();
-    for (const auto& [k, v] : r.columns) cols[k] = v;
-    rj["columns"] = cols;
-    list.push_back(rj);
-  }
-  j["runs"] = list;
-  // Chunks of one sweep (--only) write the same plan at once: write it only when it changed, and
-  // through a temporary of this process's own.
-  if (read_json(out / "experiment.json") == j) return;
+  j["runs"] = nlohmann::ordered_json::array();
+  std::string head = j.dump(2);
+  head.resize(head.rfind("[]"));  // up to `"runs": `
+  // Chunks of one sweep (--only) write the same plan at once: through a temporary of this
+  // process's own, which replaces the plan only when it changed.
   const fs::path tmp = temporary_for(out / "experiment.json");
-  std::ofstream(tmp) << j.dump(2) << "\n";
-  fs::rename(tmp, out / "experiment.json");
+  {
+    std::ofstream f(tmp);
+    if (!f) throw std::runtime_error("cannot write " + tmp.string());
+    f << head << "[";
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const PlannedRun r = runs.at(i);
+      nlohmann::ordered_json rj = run_record(r);
+      nlohmann::ordered_json cols = nlohmann::ordered_json::object();
+      for (const auto& [k, v] : r.columns) cols[k] = v;
+      rj["columns"] = cols;
+      std::string text = rj.dump(2);
+      std::string indented = "    ";
+      for (const char c : text) {
+        indented += c;
+        if (c == '\n') indented += "    ";
+      }
+      f << (i ? ",\n" : "\n") << indented;
+    }
+    f << (runs.size() ? "\n  ]" : "]") << "\n}\n";
+    if (!f.flush()) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  if (same_file_contents(tmp, out / "experiment.json")) {
+    fs::remove(tmp);
+  } else {
+    fs::rename(tmp, out / "experiment.json");
+  }
 }
 
 // Copies the experiment file to out/experiment.yaml, when that differs, through a temporary.
@@ -512,307 +649,503 @@ int run_python(const std::vector<std::string>& args) {
 
 }  // namespace
 
-Experiment load_experiment(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw std::runtime_error(path + ": cannot open the experiment file");
-  } catch (const YAML::ParserException& e) {
-    throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) +
-                             ": not valid YAML: " + e.msg);
-  }
+namespace {
+
+Experiment read_experiment(const std::string& path, const YAML::Node& root) {
+  FileReader in{path};
   if (!root.IsMap()) fail(path, root, "an experiment is a map (scenario, grid, replications, ...)");
   Experiment e;
   e.file = path;
   e.name = fs::path(path).stem().string();
   const fs::path dir = fs::path(path).parent_path();
-  static const std::vector<std::string> kKeys = {
-      "name",       "description", "scenario", "seed",   "replications", "set",
-      "conditions", "grid",        "draw",     "derive", "quick"};
-  check_unique(path, root, "");
-  for (auto it = root.begin(); it != root.end(); ++it) {
-    const std::string key = it->first.as<std::string>();
-    if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
-      fail(path, it->first,
-           key +
-               ": unknown key (known: name, description, scenario, seed, "
-               "replications, set, conditions, grid, draw, derive, quick)");
+  in.check_unique(root, "");
+  in.check_known(root,
+                 {"name", "description", "scenario", "seed", "replications", "set", "conditions",
+                  "grid", "draw", "derive", "quick"},
+                 "");
+  if (root["name"]) e.name = in.scalar(root["name"], "name");
+  if (root["description"]) e.description = in.scalar(root["description"], "description");
+  if (root["scenario"]) e.scenario = resolve_scenario(dir, in.scalar(root["scenario"], "scenario"));
+  if (const YAML::Node n = root["seed"]) {
+    const auto seed = parse_seed(in.scalar(n, "seed"));
+    if (!seed) fail(path, n, "seed: the base seed is " + std::string(kSeedRange) + ", got " + node_text(n));
+    e.base_seed = *seed;
+    e.seed_line = line_of(n);
+  }
+  const long long max_runs = static_cast<long long>(kMaxExperimentRuns);
+  if (const YAML::Node n = root["replications"]) {
+    e.replications = static_cast<int>(in.integer(n, "replications", 1, max_runs));
+    e.replications_line = line_of(n);
+  }
+  if (const YAML::Node q = root["quick"]) {
+    if (!q.IsMap()) fail(path, q, "quick: expected a map {replications: N, duration_s: S}");
+    in.check_unique(q, "quick.");
+    in.check_known(q, {"replications", "duration_s"}, "quick.");
+    e.quick_line = line_of(q);
+    if (q["replications"]) {
+      e.quick_replications = static_cast<int>(in.integer(q["replications"], "quick.replications", 1, max_runs));
+    }
+    if (q["duration_s"]) {
+      e.quick_duration_s = in.number(q["duration_s"], "quick.duration_s");
+      if (e.quick_duration_s <= 0) fail(path, q["duration_s"], "quick.duration_s: must be > 0");
     }
   }
-  try {
-    if (root["name"]) e.name = root["name"].as<std::string>();
-    if (root["description"]) e.description = root["description"].as<std::string>();
-    if (root["scenario"]) e.scenario = resolve_scenario(dir, root["scenario"].as<std::string>());
-    if (root["seed"]) e.base_seed = root["seed"].as<std::uint64_t>();
-    if (root["replications"]) e.replications = root["replications"].as<int>();
-    if (const YAML::Node q = root["quick"]) {
-      if (q["replications"]) e.quick_replications = q["replications"].as<int>();
-      if (q["duration_s"]) e.quick_duration_s = q["duration_s"].as<double>();
-    }
-  } catch (const YAML::BadConversion& ex) {
-    fail(path, YAML::Node(), std::string("wrong type of value: ") + ex.what());
-  }
-  if (e.replications < 1) fail(path, root["replications"], "replications: must be >= 1");
-  e.set = read_set(path, root["set"], "set");
+  e.set = in.read_set(root["set"], "set");
 
   if (const YAML::Node conds = root["conditions"]) {
     if (!conds.IsSequence())
       fail(path, conds, "conditions: expected a list of {name, scenario, set}");
+    std::set<std::string> names;
     for (const YAML::Node& c : conds) {
       if (!c.IsMap() || !c["name"]) fail(path, c, "conditions: each condition needs a name");
+      in.check_unique(c, "conditions: ");
+      in.check_known(c, {"name", "scenario", "set"}, "conditions: ");
       ConditionSpec cs;
-      cs.name = c["name"].as<std::string>();
-      if (c["scenario"]) cs.scenario = resolve_scenario(dir, c["scenario"].as<std::string>());
-      cs.set = read_set(path, c["set"], "conditions[" + cs.name + "].set");
-      for (auto it = c.begin(); it != c.end(); ++it) {
-        const std::string k = it->first.as<std::string>();
-        if (k != "name" && k != "scenario" && k != "set") {
-          fail(path, it->first, "conditions: " + k + ": unknown key (known: name, scenario, set)");
-        }
+      cs.name = in.scalar(c["name"], "conditions: name");
+      if (!names.insert(cs.name).second) fail(path, c["name"], "conditions: " + cs.name + ": given twice");
+      if (c["scenario"]) {
+        cs.scenario = resolve_scenario(dir, in.scalar(c["scenario"], "conditions[" + cs.name + "].scenario"));
       }
+      cs.set = in.read_set(c["set"], "conditions[" + cs.name + "].set");
       e.conditions.push_back(cs);
     }
+    if (e.conditions.empty()) fail(path, conds, "conditions: an empty list (leave the key out for none)");
   }
   if (e.scenario.empty()) {
     if (e.conditions.empty()) fail(path, root, "scenario: missing (no condition names one either)");
     for (const auto& c : e.conditions) {
       if (c.scenario.empty()) {
         fail(path, root["conditions"],
-             "condition " + c.name +
-                 " has no scenario and there is no "
-                 "top-level scenario");
+             "condition " + c.name + " has no scenario and there is no top-level scenario");
       }
     }
   }
 
   if (const YAML::Node grid = root["grid"]) {
     if (!grid.IsMap()) fail(path, grid, "grid: expected a map of key.path: [values]");
-    check_unique(path, grid, "grid.");
+    in.check_unique(grid, "grid.");
+    e.grid_line = line_of(grid);
     for (auto it = grid.begin(); it != grid.end(); ++it) {
-      const std::string key = it->first.as<std::string>();
-      std::vector<std::string> values;
+      GridKey g;
+      g.key = in.key(it, "grid.");
+      g.line = line_of(it->first);
       if (it->second.IsSequence()) {
-        for (const YAML::Node& v : it->second) values.push_back(value_text(v));
+        for (const YAML::Node& v : it->second) {
+          g.values.push_back(in.value_text(v, "grid." + g.key, v.IsNull() ? it->first : v));
+        }
       } else {
-        values.push_back(value_text(it->second));
+        g.values.push_back(in.value_text(it->second, "grid." + g.key, it->first));
       }
-      if (values.empty()) fail(path, it->second, "grid." + key + ": no values");
-      e.grid.emplace_back(key, values);
+      if (g.values.empty()) fail(path, it->second, "grid." + g.key + ": no values");
+      e.grid.push_back(std::move(g));
     }
   }
   if (const YAML::Node draw = root["draw"]) {
     if (!draw.IsMap())
       fail(path, draw, "draw: expected a map of key.path: {uniform: [low, high], decimals: N}");
+    in.check_unique(draw, "draw.");
     for (auto it = draw.begin(); it != draw.end(); ++it) {
-      const YAML::Node u = it->second["uniform"];
       DrawSpec d;
-      d.key = it->first.as<std::string>();
-      if (!u.IsSequence() || u.size() != 2) {
-        fail(path, it->second, "draw." + d.key + ": expected {uniform: [low, high]}");
+      d.key = in.key(it, "draw.");
+      d.line = line_of(it->first);
+      const std::string what = "draw." + d.key;
+      if (!it->second.IsMap()) fail(path, it->second, what + ": expected {uniform: [low, high]}");
+      in.check_known(it->second, {"uniform", "decimals"}, what + ".");
+      const YAML::Node u = it->second["uniform"];
+      if (!u.IsSequence() || u.size() != 2) fail(path, it->second, what + ": expected {uniform: [low, high]}");
+      d.low = in.number(u[0], what + ".uniform[0]");
+      d.high = in.number(u[1], what + ".uniform[1]");
+      if (d.low > d.high) fail(path, u, what + ".uniform: low is above high");
+      if (it->second["decimals"]) {
+        d.decimals = static_cast<int>(in.integer(it->second["decimals"], what + ".decimals", 0, 15));
       }
-      d.low = u[0].as<double>();
-      d.high = u[1].as<double>();
-      if (it->second["decimals"]) d.decimals = it->second["decimals"].as<int>();
       e.draws.push_back(d);
     }
   }
   if (const YAML::Node derive = root["derive"]) {
     if (!derive.IsMap()) fail(path, derive, "derive: expected a map of key.path: expression");
-    check_unique(path, derive, "derive.");
+    in.check_unique(derive, "derive.");
     for (auto it = derive.begin(); it != derive.end(); ++it) {
-      e.derive.emplace_back(it->first.as<std::string>(), it->second.as<std::string>());
+      const std::string k = in.key(it, "derive.");
+      e.derive.push_back({k, in.scalar(it->second, "derive." + k), line_of(it->first)});
     }
   }
   return e;
 }
 
-std::vector<PlannedRun> expand_experiment(const Experiment& e, std::optional<int> replications,
-                                          bool quick) {
-  int reps = replications.value_or(e.replications);
-  if (quick) reps = std::min(reps, e.quick_replications);
-  std::vector<ConditionSpec> conditions = e.conditions;
-  if (conditions.empty()) conditions.push_back(ConditionSpec{});
-
-  // Grid points: the cartesian product, the first key varying slowest.
-  std::vector<KeyValues> points(1);
-  for (const auto& [key, values] : e.grid) {
-    std::vector<KeyValues> next;
-    for (const auto& p : points) {
-      for (const auto& v : values) {
-        next.push_back(p);
-        next.back().emplace_back(key, v);
-      }
-    }
-    points = std::move(next);
-  }
-
-  std::vector<PlannedRun> runs;
-  int index = 0;
-  for (const auto& cond : conditions) {
-    for (const auto& point : points) {
-      for (int rep = 0; rep < reps; ++rep) {
-        PlannedRun r;
-        char id[48];
-        std::snprintf(id, sizeof id, "c%03d-r%04d", index, rep);
-        r.id = id;
-        r.scenario = cond.scenario.empty() ? e.scenario : cond.scenario;
-        r.condition_index = index;
-        r.replication = rep;
-        r.seed = e.base_seed + static_cast<std::uint64_t>(rep);
-        KeyValues values;  // every value of this run, by key (variables keep their '$')
-        auto put = [&](const std::string& k, const std::string& v, bool column) {
-          values.emplace_back(k, v);
-          if (k[0] != '$') r.sets.push_back(k + "=" + v);
-          if (column) r.columns.emplace_back(k[0] == '$' ? k.substr(1) : k, v);
-        };
-        if (!e.conditions.empty()) r.columns.emplace_back("condition", cond.name);
-        for (const auto& [k, v] : e.set) put(k, v, false);
-        for (const auto& [k, v] : cond.set) put(k, v, false);
-        for (const auto& [k, v] : point) put(k, v, true);
-        for (const auto& d : e.draws) {
-          const double scale = std::pow(10.0, d.decimals);
-          const double v = d.low + (d.high - d.low) * unit_draw(r.seed, d.key);
-          put(d.key, number_text(std::round(v * scale) / scale), true);
-        }
-        for (const auto& [key, text] : e.derive) {
-          auto lookup = [&](const std::string& name) {
-            for (auto it = values.rbegin(); it != values.rend(); ++it) {
-              if (it->first != name) continue;
-              if (auto v = parse_number(it->second)) return *v;
-              throw std::runtime_error(e.file + ": derive." + key + ": " + name + " = '" +
-                                       it->second + "' is not a number");
-            }
-            throw std::runtime_error(e.file + ": derive." + key + ": " + name +
-                                     " is not set by this experiment (use a grid, draw, set or "
-                                     "derive key, or a $variable)");
-          };
-          try {
-            put(key, number_text(Expression(text, lookup).evaluate()), true);
-          } catch (const std::runtime_error& ex) {
-            const std::string what = ex.what();
-            if (what.rfind(e.file, 0) == 0) throw;
-            throw std::runtime_error(e.file + ": derive." + key + ": " + what);
-          }
-        }
-        if (quick) {
-          r.sets.push_back("duration_s=" + number_text(e.quick_duration_s));
-        }
-        runs.push_back(std::move(r));
-      }
-      ++index;
-    }
-  }
-  return runs;
+// "1000 x 1000 x 3", or "1" without a grid.
+std::string grid_sizes(const Experiment& e) {
+  std::string s;
+  for (const auto& g : e.grid) s += (s.empty() ? "" : " x ") + std::to_string(g.values.size());
+  return s.empty() ? "1" : s;
 }
 
-int write_results(const std::string& out_dir, const std::vector<PlannedRun>& runs) {
-  std::vector<std::string> columns = {"run_id"};
-  std::vector<std::map<std::string, std::string>> rows;
-  for (const auto& r : runs) {
-    KeyValues row = {{"run_id", r.id}};
-    row.insert(row.end(), r.columns.begin(), r.columns.end());
-    row.emplace_back("seed", std::to_string(r.seed));
-    const fs::path dir = fs::path(out_dir) / "runs" / r.id;
-    const auto summary = read_json(dir / "summary.json");
-    row.emplace_back("status", summary ? "ok" : fs::exists(dir / "log.txt") ? "failed" : "not run");
-    if (summary) {
-      KeyValues flat;
-      flatten("", *summary, flat);
-      for (auto& kv : flat) {
-        if (kv.first != "seed") row.push_back(kv);
-      }
-    }
-    merge_columns(columns, row);
-    rows.emplace_back(row.begin(), row.end());
+std::string count_text(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, v < 1e15 ? "%.0f" : "%.3g", v);
+  return buf;
+}
+
+}  // namespace
+
+Experiment load_experiment(const std::string& path) {
+  std::string text, problem;
+  if (!read_input_file(path, kMaxExperimentFileBytes, text, problem)) {
+    throw BadInput(path + ": cannot open the experiment file: it " + problem);
   }
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    fail_at(path, e.mark.line + 1, "not valid YAML: " + e.msg);
+  }
+  try {
+    return read_experiment(path, root);
+  } catch (const YAML::Exception& e) {  // anything yaml-cpp throws that was not foreseen
+    fail_at(path, e.mark.is_null() ? 0 : e.mark.line + 1, "cannot read this experiment: " + e.msg);
+  }
+}
+
+ExperimentPlan::ExperimentPlan(Experiment experiment, std::optional<int> replications, bool quick)
+    : e_(std::move(experiment)), quick_(quick) {
+  reps_ = replications.value_or(e_.replications);
+  if (quick) reps_ = std::min(reps_, e_.quick_replications);
+  // Counted before anything is expanded; the product stops growing past the limit.
+  const std::size_t conditions = std::max<std::size_t>(1, e_.conditions.size());
+  double runs = static_cast<double>(conditions) * reps_;
+  for (const auto& g : e_.grid) runs *= static_cast<double>(g.values.size());
+  if (runs > static_cast<double>(kMaxExperimentRuns)) {
+    const std::string from = replications && !quick ? " (--replications)" : "";
+    fail_at(e_.file, e_.grid_line > 0 ? e_.grid_line : e_.replications_line,
+            "the experiment expands to " + std::to_string(conditions) + " condition" +
+                (conditions == 1 ? "" : "s") + " x " + grid_sizes(e_) + " grid point" +
+                (e_.grid.empty() ? "" : "s") + " x " + std::to_string(reps_) + " replication" +
+                (reps_ == 1 ? "" : "s") + from + " = " + count_text(runs) +
+                " runs, more than the " + std::to_string(kMaxExperimentRuns) +
+                " an experiment may have (split it into several files; docs/experiments.md)");
+  }
+  for (const auto& g : e_.grid) points_ *= g.values.size();
+  size_ = conditions * points_ * static_cast<std::size_t>(reps_);
+  if (e_.base_seed > std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(reps_ - 1)) {
+    fail_at(e_.file, e_.seed_line,
+            "seed: " + std::to_string(e_.base_seed) + " + " + std::to_string(reps_ - 1) +
+                " (the last replication's seed) is past the largest seed, 2^64 - 1");
+  }
+}
+
+std::optional<std::size_t> ExperimentPlan::find(const std::string& id) const {
+  unsigned long long c = 0, r = 0;
+  int used = 0;
+  if (std::sscanf(id.c_str(), "c%llu-r%llu%n", &c, &r, &used) != 2 ||
+      static_cast<std::size_t>(used) != id.size()) {
+    return std::nullopt;
+  }
+  const std::size_t conditions = std::max<std::size_t>(1, e_.conditions.size());
+  if (c >= conditions * points_ || r >= static_cast<unsigned long long>(reps_)) return std::nullopt;
+  const std::size_t i = static_cast<std::size_t>(c) * static_cast<std::size_t>(reps_) + r;
+  if (at(i).id != id) return std::nullopt;  // the same numbers written otherwise (c1-r1)
+  return i;
+}
+
+PlannedRun ExperimentPlan::at(std::size_t i) const {
+  const Experiment& e = e_;
+  const std::size_t index = i / static_cast<std::size_t>(reps_);  // (condition, point) pair
+  const int rep = static_cast<int>(i % static_cast<std::size_t>(reps_));
+  static const ConditionSpec kNoCondition{};
+  const ConditionSpec& cond = e.conditions.empty() ? kNoCondition : e.conditions[index / points_];
+  // The grid point: the first key varying slowest.
+  std::vector<std::size_t> value_of(e.grid.size());
+  std::size_t rest = index % points_;
+  for (std::size_t k = e.grid.size(); k-- > 0;) {
+    value_of[k] = rest % e.grid[k].values.size();
+    rest /= e.grid[k].values.size();
+  }
+
+  PlannedRun r;
+  char id[48];
+  std::snprintf(id, sizeof id, "c%03zu-r%04d", index, rep);
+  r.id = id;
+  r.scenario = cond.scenario.empty() ? e.scenario : cond.scenario;
+  r.condition_index = static_cast<int>(index);
+  r.replication = rep;
+  r.seed = e.base_seed + static_cast<std::uint64_t>(rep);
+  KeyValues values;  // every value of this run, by key (variables keep their '$')
+  auto put = [&](const std::string& k, const std::string& v, int line, bool column) {
+    values.emplace_back(k, v);
+    if (k[0] != '$') {
+      r.sets.push_back(k + "=" + v);
+      r.set_lines.push_back(line);
+    }
+    if (column) r.columns.emplace_back(k[0] == '$' ? k.substr(1) : k, v);
+  };
+  if (!e.conditions.empty()) r.columns.emplace_back("condition", cond.name);
+  for (const auto& o : e.set) put(o.key, o.value, o.line, false);
+  for (const auto& o : cond.set) put(o.key, o.value, o.line, false);
+  for (std::size_t k = 0; k < e.grid.size(); ++k) {
+    put(e.grid[k].key, e.grid[k].values[value_of[k]], e.grid[k].line, true);
+  }
+  for (const auto& d : e.draws) {
+    const double scale = std::pow(10.0, d.decimals);
+    const double v = d.low + (d.high - d.low) * unit_draw(r.seed, d.key);
+    put(d.key, number_text(std::round(v * scale) / scale), d.line, true);
+  }
+  for (const auto& o : e.derive) {
+    const std::string where = e.file + (o.line > 0 ? ":" + std::to_string(o.line) : "") +
+                              ": derive." + o.key + ": ";
+    auto lookup = [&](const std::string& name) {
+      for (auto it = values.rbegin(); it != values.rend(); ++it) {
+        if (it->first != name) continue;
+        if (auto v = parse_number(it->second)) return *v;
+        throw BadInput(where + name + " = '" + it->second + "' is not a number");
+      }
+      throw BadInput(where + name +
+                     " is not set by this experiment (use a grid, draw, set or derive key, or a "
+                     "$variable)");
+    };
+    double v = 0;
+    try {
+      v = Expression(o.value, lookup).evaluate();
+    } catch (const BadInput&) {
+      throw;
+    } catch (const std::runtime_error& ex) {
+      throw BadInput(where + ex.what());
+    }
+    if (!std::isfinite(v)) {
+      throw BadInput(where + "'" + o.value + "' is " + number_text(v) + " in run " + r.id);
+    }
+    put(o.key, number_text(v), o.line, true);
+  }
+  if (quick_) {
+    r.sets.push_back("duration_s=" + number_text(e.quick_duration_s));
+    r.set_lines.push_back(e.quick_line);
+  }
+  return r;
+}
+
+namespace {
+
+// Where a problem of a run's scenario comes from: the experiment file's line of the override
+// that names its key (the last one, as the last one wins), or the scenario file's own.
+std::string describe(const ExperimentPlan& plan, const PlannedRun& r, const ScenarioIssue& issue) {
+  const std::string& file = plan.experiment().file;
+  const std::string what = (issue.key_path.empty() ? "" : issue.key_path + ": ") + issue.message;
+  if (issue.file == "--set") {
+    for (std::size_t j = r.sets.size(); j-- > 0;) {
+      const std::string key = r.sets[j].substr(0, r.sets[j].find('='));
+      const auto covers = [](const std::string& outer, const std::string& inner) {
+        return inner == outer || inner.rfind(outer + ".", 0) == 0 || inner.rfind(outer + "[", 0) == 0;
+      };
+      if (!covers(key, issue.key_path) && !covers(issue.key_path, key)) continue;
+      return file + (r.set_lines[j] > 0 ? ":" + std::to_string(r.set_lines[j]) : "") + ": " +
+             what + " (run " + r.id + ": " + r.sets[j] + ")";
+    }
+    return file + ": run " + r.id + ": --set: " + what;
+  }
+  return file + ": run " + r.id + ": " + issue.file +
+         (issue.line > 0 ? ":" + std::to_string(issue.line) : "") + ": " + what;
+}
+
+}  // namespace
+
+void check_runs(const ExperimentPlan& plan, const std::vector<std::size_t>& indices) {
+  constexpr std::size_t kShown = 20;  // problems listed; the rest are counted
+  // Scenario file -> its parsed text, or nothing when it cannot be read (said once).
+  std::map<std::string, std::optional<ParsedScenario>> parsed;
+  // Hashes of the (scenario, overrides) checked: refused or not.
+  std::unordered_map<std::size_t, bool> checked;
+  std::vector<std::string> problems;
+  std::set<std::string> seen;  // one line per distinct problem
+  std::size_t bad_runs = 0, more = 0;
+  for (const std::size_t i : indices) {
+    const PlannedRun r = plan.at(i);
+    std::string key = r.scenario;
+    for (const auto& s : r.sets) key += '\0' + s;
+    const auto [seen_before, fresh] = checked.emplace(std::hash<std::string>()(key), false);
+    if (!fresh) {
+      bad_runs += seen_before->second ? 1 : 0;
+      continue;
+    }
+    bool& refused = seen_before->second;
+    auto report = [&](const ScenarioError& err) {
+      refused = true;
+      ++bad_runs;
+      for (const ScenarioIssue& issue : err.issues()) {
+        const std::string line = describe(plan, r, issue);
+        const std::string plain = line.substr(0, line.find(" (run "));
+        if (!seen.insert(plain).second) continue;
+        if (problems.size() < kShown) {
+          problems.push_back(line);
+        } else {
+          ++more;
+        }
+      }
+    };
+    std::vector<std::string> sets = r.sets;  // as `swarm run ... --seed N --set ...` loads it
+    sets.push_back("seed=" + std::to_string(r.seed));
+    auto source = parsed.find(r.scenario);
+    if (source == parsed.end()) {
+      // The first run of a scenario file reads its text (problems of the file itself come
+      // with their lines, and make every run of it refused); the others copy its tree.
+      std::string text, problem;
+      std::optional<ParsedScenario> p;
+      if (!read_input_file(r.scenario, kMaxScenarioFileBytes, text, problem)) {
+        problems.push_back(plan.experiment().file + ": scenario " + r.scenario + " " + problem);
+        refused = true;
+        ++bad_runs;
+      } else {
+        try {
+          parse_scenario(text, r.scenario, sets);
+          p.emplace(text, r.scenario);
+        } catch (const ScenarioError& err) {
+          report(err);
+          const bool own = std::any_of(err.issues().begin(), err.issues().end(),
+                                       [](const ScenarioIssue& issue) { return issue.file != "--set"; });
+          if (!own) p.emplace(text, r.scenario);
+        }
+      }
+      parsed.emplace(r.scenario, std::move(p));
+      continue;
+    }
+    if (!source->second) {
+      refused = true;
+      ++bad_runs;
+      continue;
+    }
+    try {
+      source->second->resolve(sets);
+    } catch (const ScenarioError& err) {
+      report(err);
+    }
+  }
+  if (problems.empty()) return;
+  std::string text = "invalid experiment: the scenarios of " + std::to_string(bad_runs) + " of " +
+                     std::to_string(indices.size()) + " runs are refused, nothing was run:\n";
+  for (const auto& p : problems) text += "  " + p + "\n";
+  if (more > 0) text += "  and " + std::to_string(more) + " more problems\n";
+  text.pop_back();
+  throw BadInput(text);
+}
+
+namespace {
+
+// Run `r`'s row of results.csv, as (column, value) pairs in order.
+KeyValues result_row(const std::string& out_dir, const PlannedRun& r) {
+  KeyValues row = {{"run_id", r.id}};
+  row.insert(row.end(), r.columns.begin(), r.columns.end());
+  row.emplace_back("seed", std::to_string(r.seed));
+  const fs::path dir = fs::path(out_dir) / "runs" / r.id;
+  const auto summary = read_json(dir / "summary.json");
+  row.emplace_back("status", summary ? "ok" : fs::exists(dir / "log.txt") ? "failed" : "not run");
+  if (summary) {
+    KeyValues flat;
+    flatten("", *summary, flat);
+    for (auto& kv : flat) {
+      if (kv.first != "seed") row.push_back(kv);
+    }
+  }
+  return row;
+}
+
+}  // namespace
+
+std::size_t write_results(const std::string& out_dir, const RunList& runs) {
+  // First the columns, from every row; then the rows, read again: no table is held.
+  std::vector<std::string> columns = {"run_id"};
+  for (std::size_t i = 0; i < runs.size(); ++i) merge_columns(columns, result_row(out_dir, runs.at(i)));
+  std::map<std::string, std::size_t> column_index;
+  for (std::size_t c = 0; c < columns.size(); ++c) column_index.emplace(columns[c], c);
   const fs::path tmp = temporary_for(fs::path(out_dir) / "results.csv");
   {
     std::ofstream f(tmp);
     if (!f) throw std::runtime_error("cannot write " + tmp.string());
     for (std::size_t i = 0; i < columns.size(); ++i) f << (i ? "," : "") << csv_field(columns[i]);
     f << "\n";
-    for (const auto& row : rows) {
-      for (std::size_t i = 0; i < columns.size(); ++i) {
-        auto it = row.find(columns[i]);
-        f << (i ? "," : "") << (it == row.end() ? "" : csv_field(it->second));
+    std::vector<std::string> cells;
+    std::vector<bool> filled;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      cells.assign(columns.size(), "");
+      filled.assign(columns.size(), false);
+      for (auto& [k, v] : result_row(out_dir, runs.at(i))) {
+        const auto it = column_index.find(k);
+        // A run that completed between the two readings may bring a column of its own.
+        if (it == column_index.end() || filled[it->second]) continue;
+        cells[it->second] = csv_field(v);
+        filled[it->second] = true;
       }
+      for (std::size_t c = 0; c < cells.size(); ++c) f << (c ? "," : "") << cells[c];
       f << "\n";
     }
+    if (!f.flush()) throw std::runtime_error("cannot write " + tmp.string());
   }
   fs::rename(tmp, fs::path(out_dir) / "results.csv");
-  return static_cast<int>(rows.size());
+  return runs.size();
 }
 
-std::vector<const PlannedRun*> incomplete_runs(const std::string& out_dir,
-                                               const std::vector<const PlannedRun*>& runs,
-                                               const std::string& plan) {
-  std::vector<const PlannedRun*> todo;
-  for (const PlannedRun* r : runs) {
-    const fs::path dir = fs::path(out_dir) / "runs" / r->id;
-    if (!run_complete(dir)) {
-      todo.push_back(r);
-      continue;
-    }
-    const auto made = read_json(dir / "run.json");
-    if (!made || *made != run_record(*r)) {
-      throw std::runtime_error(dir.string() +
-                               " holds a completed run of a different plan (scenario, seed or "
-                               "overrides differ from " +
-                               plan + "); use another --out, or delete that directory");
-    }
+bool run_done(const std::string& out_dir, const PlannedRun& r, const std::string& plan) {
+  const fs::path dir = fs::path(out_dir) / "runs" / r.id;
+  if (!run_complete(dir)) return false;
+  const auto made = read_json(dir / "run.json");
+  if (!made || *made != run_record(r)) {
+    throw BadInput(dir.string() +
+                   " holds a completed run of a different plan (scenario, seed or overrides "
+                   "differ from " +
+                   plan + "); use another --out, or delete that directory");
   }
-  return todo;
+  return true;
 }
 
 int run_experiment(const ExperimentOptions& o) {
   if (!o.emit.empty() && (o.dry_run || !o.only.empty())) {
-    throw std::runtime_error("--emit writes a job file for every run: it takes neither --only "
-                             "nor --dry-run (its tasks run --only; see docs/cluster.md)");
+    throw BadInput("--emit writes a job file for every run: it takes neither --only nor "
+                   "--dry-run (its tasks run --only; see docs/cluster.md)");
   }
-  const Experiment e = load_experiment(o.file);
-  const std::vector<PlannedRun> runs = expand_experiment(e, o.replications, o.quick);
+  // Counted, not expanded: each run is made from its index when it is needed.
+  const ExperimentPlan plan(load_experiment(o.file), o.replications, o.quick);
+  const Experiment& e = plan.experiment();
   // The runs this command is about: every run, or the chunk or run ids --only names.
-  std::vector<const PlannedRun*> selected;
+  std::vector<std::size_t> selected;
   if (o.only.empty()) {
-    for (const auto& r : runs) selected.push_back(&r);
+    selected.resize(plan.size());
+    for (std::size_t i = 0; i < plan.size(); ++i) selected[i] = i;
   } else {
-    for (const std::size_t i : select_runs(runs, o.only)) selected.push_back(&runs[i]);
+    selected = select_runs(plan, o.only);
   }
+  // Every run's scenario, as its `swarm run` will load it, before the first run starts.
+  check_runs(plan, selected);
   if (o.dry_run) {
-    for (const PlannedRun* r : selected) {
-      std::cout << r->id << " seed " << r->seed << " " << r->scenario;
-      for (const auto& s : r->sets) std::cout << " --set " << shell_word(s);
+    for (const std::size_t i : selected) {
+      const PlannedRun r = plan.at(i);
+      std::cout << r.id << " seed " << r.seed << " " << r.scenario;
+      for (const auto& s : r.sets) std::cout << " --set " << shell_word(s);
       std::cout << "\n";
     }
     std::cout << selected.size() << " runs";
-    if (!o.only.empty()) std::cout << " of " << runs.size() << " (--only " << o.only << ")";
+    if (!o.only.empty()) std::cout << " of " << plan.size() << " (--only " << o.only << ")";
     std::cout << "\n";
-    return 0;
-  }
-  for (const auto& r : runs) {
-    if (!fs::exists(r.scenario)) {
-      throw std::runtime_error(o.file + ": scenario " + r.scenario + " does not exist");
-    }
+    return kExitOk;
   }
   const fs::path out(o.out_dir);
   const fs::path runs_dir = out / "runs";
-  fs::create_directories(runs_dir);
 
   // Completed runs are kept as they are, after checking they were made by this same plan.
-  const std::vector<const PlannedRun*> todo = incomplete_runs(o.out_dir, selected, o.file);
-  write_plan(out, e, runs);
+  std::vector<bool> done_before(selected.size());
+  std::size_t already = 0;
+  for (std::size_t k = 0; k < selected.size(); ++k) {
+    done_before[k] = run_done(o.out_dir, plan.at(selected[k]), o.file);
+    already += done_before[k] ? 1 : 0;
+  }
+  fs::create_directories(runs_dir);
+  write_plan(out, e, plan);
   copy_experiment_file(out, o.file);
-  if (!o.emit.empty()) return emit_jobs(o, e, runs.size(), runs.size() - todo.size());
+  if (!o.emit.empty()) return emit_jobs(o, e, plan.size(), already);
 
   const int jobs =
       o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const std::size_t already = selected.size() - todo.size();
   const std::string part = o.only.empty() ? "" : " (--only " + o.only + ")";
   std::fprintf(stderr,
                "experiment %s%s: %zu runs (%zu already complete, %zu to run) on %d jobs -> %s\n",
-               e.name.c_str(), part.c_str(), selected.size(), already, todo.size(), jobs,
-               out.string().c_str());
+               e.name.c_str(), part.c_str(), selected.size(), already, selected.size() - already,
+               jobs, out.string().c_str());
 
   const std::string self = fs::read_symlink("/proc/self/exe").string();
   struct sigaction sa {};
@@ -824,28 +1157,32 @@ int run_experiment(const ExperimentOptions& o) {
   sigaction(SIGTERM, &sa, &old_term);
 
   SweepProgress progress(selected.size(), already);
-  std::map<pid_t, const PlannedRun*> running;
+  std::map<pid_t, PlannedRun> running;  // at most `jobs` runs are made at a time
   std::vector<std::string> failures;
   std::vector<std::string> elsewhere;  // runs another command held the claim of
   std::map<pid_t, int> claims;         // the claim (lock descriptor) of each running child
-  std::size_t next = 0;
-  while ((next < todo.size() || !running.empty()) && g_signal == 0) {
-    while (static_cast<int>(running.size()) < jobs && next < todo.size()) {
-      const PlannedRun* r = todo[next++];
-      const fs::path dir = runs_dir / r->id;
+  std::size_t next = 0;                // into `selected`
+  auto more = [&] {
+    while (next < selected.size() && done_before[next]) ++next;
+    return next < selected.size();
+  };
+  while ((more() || !running.empty()) && g_signal == 0) {
+    while (static_cast<int>(running.size()) < jobs && more()) {
+      PlannedRun r = plan.at(selected[next++]);
+      const fs::path dir = runs_dir / r.id;
       // Another command may run this run now, or have completed it since the check above.
-      const int claim = claim_run(out, r->id);
+      const int claim = claim_run(out, r.id);
       if (claim < 0 || run_complete(dir)) {
-        if (claim < 0) elsewhere.push_back(r->id);
+        if (claim < 0) elsewhere.push_back(r.id);
         if (claim >= 0) close(claim);
         progress.finished(true);
         continue;
       }
       fs::remove_all(dir);  // leftovers of an interrupted attempt
       fs::create_directories(dir);
-      std::ofstream(dir / "run.json") << run_record(*r).dump(2) << "\n";
-      const pid_t pid = start_run(self, *r, dir);
-      running[pid] = r;
+      std::ofstream(dir / "run.json") << run_record(r).dump(2) << "\n";
+      const pid_t pid = start_run(self, r, dir);
+      running.emplace(pid, std::move(r));
       claims[pid] = claim;
     }
     int status = 0;
@@ -857,12 +1194,12 @@ int run_experiment(const ExperimentOptions& o) {
     }
     auto it = running.find(pid);
     if (it == running.end()) continue;
-    const PlannedRun* r = it->second;
+    const PlannedRun r = std::move(it->second);
     running.erase(it);
     close(claims[pid]);
     claims.erase(pid);
     if (g_signal != 0) break;  // interrupted: a child stopped by the same Ctrl-C is no failure
-    const fs::path dir = runs_dir / r->id;
+    const fs::path dir = runs_dir / r.id;
     const bool exited = WIFEXITED(status);
     const int code = exited ? WEXITSTATUS(status) : -1;
     const bool ok = exited && code == 0 && run_complete(dir);
@@ -870,7 +1207,7 @@ int run_experiment(const ExperimentOptions& o) {
       const std::string why = !exited     ? "killed by signal " + std::to_string(WTERMSIG(status))
                               : code != 0 ? "exit " + std::to_string(code)
                                           : "exit 0 but no summary.json";
-      const std::string line = "run " + r->id + " (seed " + std::to_string(r->seed) +
+      const std::string line = "run " + r.id + " (seed " + std::to_string(r.seed) +
                                ") failed: " + why + "; log " + (dir / "log.txt").string() + ": " +
                                last_line(dir / "log.txt");
       failures.push_back(line);
@@ -893,9 +1230,9 @@ int run_experiment(const ExperimentOptions& o) {
   sigaction(SIGTERM, &old_term, nullptr);
 
   // A chunk leaves results.csv to `--merge`, which reads every chunk's run directories.
-  if (o.only.empty()) write_results(o.out_dir, runs);
+  if (o.only.empty()) write_results(o.out_dir, plan);
   std::size_t complete = 0;
-  for (const PlannedRun* r : selected) complete += run_complete(runs_dir / r->id) ? 1 : 0;
+  for (const std::size_t i : selected) complete += run_complete(runs_dir / plan.at(i).id) ? 1 : 0;
   const std::string results = o.only.empty() ? "results in " + (out / "results.csv").string()
                                              : "merge the chunks with: swarm experiment " +
                                                    shell_word(out.string()) + " --merge";
@@ -905,7 +1242,7 @@ int run_experiment(const ExperimentOptions& o) {
                  "command again to resume. %s\n",
                  e.name.c_str(), part.c_str(), complete, selected.size(),
                  o.only.empty() ? ("Partial " + results).c_str() : results.c_str());
-    return 130;
+    return kExitInterrupted;
   }
   if (!failures.empty()) {
     std::fprintf(stderr, "failed runs:\n");
@@ -925,7 +1262,7 @@ int run_experiment(const ExperimentOptions& o) {
   if (complete > 0 && o.only.empty()) {
     std::fprintf(stderr, "plots: swarm plot %s\n", out.string().c_str());
   }
-  return failures.empty() ? 0 : 1;
+  return failures.empty() ? kExitOk : kExitFailed;
 }
 
 void ExperimentCommands::add_to(CLI::App& app) {
@@ -943,7 +1280,7 @@ void ExperimentCommands::add_to(CLI::App& app) {
   experiment_
       ->add_option("--replications", options_.replications,
                    "Replications per condition (overrides the file)")
-      ->check(CLI::Range(1, 1000000));
+      ->check(CLI::Range(1, static_cast<int>(kMaxExperimentRuns)));
   experiment_->add_flag("--quick", options_.quick,
                         "Smoke pass: few replications and short runs (the file's `quick`)");
   experiment_->add_flag("--dry-run", options_.dry_run, "Print the runs (id, seed, overrides) only");
@@ -994,17 +1331,17 @@ std::optional<int> ExperimentCommands::run() const {
   if (experiment_ && *experiment_) {
     if (options_.merge) {
       if (options_.dry_run || !options_.only.empty() || !options_.emit.empty()) {
-        throw std::runtime_error("--merge takes none of --dry-run, --only, --emit");
+        throw BadInput("--merge takes none of --dry-run, --only, --emit");
       }
       // swarm experiment DIR --merge, or swarm experiment FILE --out DIR --merge.
       return merge_experiment(options_.out_dir.empty() ? options_.file : options_.out_dir);
     }
     if (options_.out_dir.empty()) {
-      throw std::runtime_error("swarm experiment: --out DIR is required (the experiment "
-                               "directory), except with --merge");
+      throw BadInput("swarm experiment: --out DIR is required (the experiment directory), "
+                     "except with --merge");
     }
     if ((options_.chunks || options_.chunk_size) && options_.emit.empty()) {
-      throw std::runtime_error("--chunks and --chunk-size go with --emit");
+      throw BadInput("--chunks and --chunk-size go with --emit");
     }
     return run_experiment(options_);
   }

@@ -74,13 +74,22 @@ void write_atomically(const fs::path& path, const std::string& text, fs::perms m
   fs::rename(tmp, path);
 }
 
+// The runs of an experiment directory's plan, as experiment.json lists them.
+class StoredRuns : public RunList {
+ public:
+  std::size_t size() const override { return runs.size(); }
+  PlannedRun at(std::size_t i) const override { return runs[i]; }
+  std::vector<PlannedRun> runs;
+};
+
 // The runs of an experiment directory's plan (experiment.json), in run-id order.
-std::vector<PlannedRun> read_plan(const fs::path& file) {
+StoredRuns read_plan(const fs::path& file) {
   const auto plan = read_json_file(file);
   if (!plan || !plan->is_object() || !(*plan)["runs"].is_array()) {
-    throw std::runtime_error(file.string() + ": missing or not an experiment plan");
+    throw BadInput(file.string() + ": missing or not an experiment plan");
   }
-  std::vector<PlannedRun> runs;
+  StoredRuns stored;
+  std::vector<PlannedRun>& runs = stored.runs;
   try {
     for (const auto& j : (*plan)["runs"]) {
       PlannedRun r;
@@ -95,48 +104,42 @@ std::vector<PlannedRun> read_plan(const fs::path& file) {
       runs.push_back(std::move(r));
     }
   } catch (const nlohmann::json::exception& ex) {
-    throw std::runtime_error(file.string() + ": a run of the plan is malformed: " + ex.what());
+    throw BadInput(file.string() + ": a run of the plan is malformed: " + ex.what());
   }
-  return runs;
+  return stored;
 }
 
 }  // namespace
 
-std::vector<std::size_t> select_runs(const std::vector<PlannedRun>& runs,
-                                     const std::string& only) {
+std::vector<std::size_t> select_runs(const ExperimentPlan& plan, const std::string& only) {
   std::vector<std::size_t> selected;
   const auto slash = only.find('/');
   if (slash != std::string::npos) {
     const auto k = parse_count(only.substr(0, slash));
     const auto n = parse_count(only.substr(slash + 1));
     if (!k || !n || *n < 1 || *k < 0 || *k >= *n) {
-      throw std::runtime_error("--only " + only +
-                               ": expected K/N with 0 <= K < N (chunk K of N, 0-based)");
+      throw BadInput("--only " + only + ": expected K/N with 0 <= K < N (chunk K of N, 0-based)");
     }
-    for (std::size_t i = static_cast<std::size_t>(*k); i < runs.size();
+    for (std::size_t i = static_cast<std::size_t>(*k); i < plan.size();
          i += static_cast<std::size_t>(*n)) {
       selected.push_back(i);
     }
     return selected;
   }
-  std::map<std::string, std::size_t> index;
-  for (std::size_t i = 0; i < runs.size(); ++i) index[runs[i].id] = i;
   std::set<std::size_t> chosen;
   std::stringstream ss(only);
   std::string id;
   while (std::getline(ss, id, ',')) {
     if (id.empty()) continue;
-    const auto it = index.find(id);
-    if (it == index.end()) {
-      throw std::runtime_error(
-          "--only: no run " + id + " in this experiment (" + std::to_string(runs.size()) +
-          " runs" +
-          (runs.empty() ? std::string(")") : ", " + runs.front().id + " to " + runs.back().id + ")") +
-          "; give K/N or run ids");
+    const auto i = plan.find(id);
+    if (!i) {
+      throw BadInput("--only: no run " + id + " in this experiment (" +
+                     std::to_string(plan.size()) + " runs, " + plan.at(0).id + " to " +
+                     plan.at(plan.size() - 1).id + "); give K/N or run ids");
     }
-    chosen.insert(it->second);
+    chosen.insert(*i);
   }
-  if (chosen.empty()) throw std::runtime_error("--only: no run ids given");
+  if (chosen.empty()) throw BadInput("--only: no run ids given");
   return {chosen.begin(), chosen.end()};
 }
 
@@ -178,7 +181,7 @@ int emit_jobs(const ExperimentOptions& o, const Experiment& e, std::size_t runs,
   if (o.emit == "slurm") {
     // Slurm reads #SBATCH lines itself: no shell quoting there, and % starts a file pattern.
     if (out.string().find_first_of(" \t\n'\"%\\") != std::string::npos) {
-      throw std::runtime_error("--emit slurm: the experiment directory " + out.string() +
+      throw BadInput("--emit slurm: the experiment directory " + out.string() +
                                " holds a blank, quote, backslash or %, which #SBATCH --output "
                                "cannot take; choose another --out");
     }
@@ -270,21 +273,23 @@ int emit_jobs(const ExperimentOptions& o, const Experiment& e, std::size_t runs,
 int merge_experiment(const std::string& dir) {
   const fs::path d(dir);
   if (fs::is_regular_file(d)) {
-    throw std::runtime_error("--merge takes the experiment directory (swarm experiment DIR "
-                             "--merge, or FILE --out DIR --merge), not the file " +
-                             dir);
+    throw BadInput("--merge takes the experiment directory (swarm experiment DIR --merge, or "
+                   "FILE --out DIR --merge), not the file " +
+                   dir);
   }
   const fs::path plan_file = d / "experiment.json";
   if (!fs::exists(plan_file)) {
-    throw std::runtime_error(dir +
-                             " is not an experiment directory: no experiment.json (swarm "
-                             "experiment FILE --out DIR, with or without --emit, writes it)");
+    throw BadInput(dir +
+                   " is not an experiment directory: no experiment.json (swarm experiment FILE "
+                   "--out DIR, with or without --emit, writes it)");
   }
-  const std::vector<PlannedRun> runs = read_plan(plan_file);
-  std::vector<const PlannedRun*> all;
-  for (const auto& r : runs) all.push_back(&r);
-  const std::vector<const PlannedRun*> missing = incomplete_runs(dir, all, plan_file.string());
-  write_results(dir, runs);
+  const StoredRuns stored = read_plan(plan_file);
+  const std::vector<PlannedRun>& runs = stored.runs;
+  std::vector<const PlannedRun*> missing;
+  for (const auto& r : runs) {
+    if (!run_done(dir, r, plan_file.string())) missing.push_back(&r);
+  }
+  write_results(dir, stored);
 
   std::vector<std::string> failed, not_run;
   for (const PlannedRun* r : missing) {

@@ -13,9 +13,10 @@
 
 namespace swarm {
 
-/// Indices into `runs` (run-id order) that `only` selects: "K/N" is chunk K (0-based) of N, the
-/// runs i with i mod N == K; otherwise a comma-separated list of run ids. Throws on a bad spec.
-std::vector<std::size_t> select_runs(const std::vector<PlannedRun>& runs, const std::string& only);
+/// Indices into `plan` (run-id order) that `only` selects: "K/N" is chunk K (0-based) of N, the
+/// runs i with i mod N == K; otherwise a comma-separated list of run ids. Throws BadInput on a
+/// bad spec.
+std::vector<std::size_t> select_runs(const ExperimentPlan& plan, const std::string& only);
 
 /// Number of chunks to emit for `runs` runs: `chunks`, or ceil(runs / `chunk_size`), capped at
 /// `runs`; by default chunks of 10 runs (at most 1000 chunks) for "slurm", one run each for
