@@ -528,7 +528,7 @@ def main(argv=None):
     runs = Runs(args.dir)
     if not runs.rows:
         print(f"error: no completed run in {args.dir}/results.csv", file=sys.stderr)
-        return 1
+        return 2  # refused input (README.md, "Exit codes")
     written, skipped = [], []
     plot_ternary(runs, written, skipped, args.exploitation)
     for p in written:

@@ -64,7 +64,7 @@ def main(argv=None):
     if not os.path.exists(os.path.join(args.dir, "results.csv")):
         print(f"error: {args.dir}/results.csv not found (run `swarm experiment ... --out "
               f"{args.dir}` first)", file=sys.stderr)
-        return 1
+        return 2  # refused input (README.md, "Exit codes")
     ran = measures_of(args.dir)
     written, skipped = [], []
     for module in plot_modules():
