@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cstdio>
@@ -19,6 +20,8 @@
 
 #include "support/cli.h"
 #include "support/files.h"
+#include "support/limited_run.h"
+#include "support/sweep.h"
 
 namespace fs = std::filesystem;
 extern char** environ;
@@ -248,22 +251,28 @@ TEST_CASE("an interrupted runner exits 130 and the same command completes the re
 TEST_CASE("a failing run is reported with its seed and log and the other runs complete",
           "[experiment][errors]") {
   TempDir dir;
-  const auto file =
-      dir.write("e.yaml", experiment_text("replications: 2\ngrid:\n  robots.count: [3, -1, 4]\n"));
+  // Every run's scenario is valid (an invalid one is refused before any run starts): the
+  // 2000 s run fails as it runs, when its time series passes the file size limit (ulimit -f:
+  // 64 blocks of 512 or 1024 bytes) that the 2 s runs stay under.
+  const auto file = dir.write(
+      "e.yaml", experiment_text("replications: 2\ngrid:\n  duration_s: [2, 2000, 3]\n"));
   const fs::path out = dir.path / "out";
-  const Result r = swarm("experiment " + file + " --out " + out.string() + " --jobs 2");
+  const Result r = swarm_test::shell("ulimit -f 64 && " + std::string(SWARM_BIN_DIR) +
+                                     "/swarm experiment " + file + " --out " + out.string() +
+                                     " --jobs 2");
   INFO(r.output);
   CHECK(r.code == 1);
   const std::string log = (out / "runs" / "c001-r0000" / "log.txt").string();
-  CHECK_THAT(r.output, Catch::Contains("run c001-r0000 (seed 1) failed: exit 2; log " + log));
-  CHECK_THAT(r.output, Catch::Contains("robots.count"));
+  CHECK_THAT(r.output, Catch::Contains("run c001-r0000 (seed 1) failed: "));
+  CHECK_THAT(r.output, Catch::Contains("; log " + log));
+  CHECK_THAT(r.output, Catch::Contains("run c001-r0001 (seed 2) failed: "));
   CHECK_THAT(r.output, Catch::Contains("6 runs: 4 ok (0 were already complete), 2 failed"));
   const auto rows = read_results(out);
   REQUIRE(rows.size() == 6);
   for (const auto& row : rows) {
-    CHECK(row.at("status") == (row.at("robots.count") == "-1" ? "failed" : "ok"));
+    CHECK(row.at("status") == (row.at("duration_s") == "2000" ? "failed" : "ok"));
   }
-  CHECK_THAT(swarm_test::slurp(log), Catch::Contains("must be between"));
+  CHECK_THAT(swarm_test::slurp(log), Catch::StartsWith("$ "));  // the command, to repeat it
 }
 
 TEST_CASE("quick mode and a replication override change the number and length of runs",
@@ -286,7 +295,7 @@ TEST_CASE("quick mode and a replication override change the number and length of
   CHECK(std::stod(rows[0].at("sim_time_s")) == Approx(4.0));
   // A different plan in the same directory is refused, not mixed in.
   r = swarm("experiment " + file + " --out " + (dir.path / "r").string() + " --quick");
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("holds a completed run of a different plan"));
 }
 
@@ -296,20 +305,20 @@ TEST_CASE("an experiment file with a mistake is refused before anything runs",
   const auto typo =
       dir.write("t.yaml", experiment_text("replications: 2\ngird:\n  robots.count: [2]\n"));
   Result r = swarm("experiment " + typo + " --out " + (dir.path / "o").string());
-  CHECK(r.code == 1);
-  CHECK_THAT(r.output, Catch::Contains("gird: unknown key"));
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Catch::Contains(typo + ":7: gird: unknown key"));
   const auto expr =
       dir.write("x.yaml", experiment_text("derive:\n  robots.count: round($nope * 2)\n"));
   r = swarm("experiment " + expr + " --out " + (dir.path / "o").string());
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("$nope is not set by this experiment"));
   const auto twice = dir.write("2.yaml", experiment_text("set:\n  robots.count: 3\n"));
   r = swarm("experiment " + twice + " --out " + (dir.path / "o").string());
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("set: given twice"));
   const auto missing = dir.write("m.yaml", "scenario: nowhere.yaml\n");
   r = swarm("experiment " + missing + " --out " + (dir.path / "o").string());
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("nowhere.yaml does not exist"));
   CHECK_FALSE(fs::exists(dir.path / "o" / "runs" / "c000-r0000"));
 }
@@ -348,7 +357,7 @@ derive:
   CHECK_THAT(r.output, Catch::Contains("skipped: ranked_shares"));
   // A directory without results is an error with a hint.
   const Result none = swarm("plot " + (dir.path / "nothing").string());
-  CHECK(none.code == 1);
+  CHECK(none.code == 2);
   CHECK_THAT(none.output, Catch::Contains("results.csv not found"));
 }
 
@@ -414,4 +423,172 @@ TEST_CASE("swarm render draws a recorded run at the chosen times", "[experiment]
   const Result none = swarm("render " + (dir.path / "nothing").string() + " --at 1");
   CHECK(none.code != 0);
   CHECK_THAT(none.output, Catch::Contains("recording.mcap not found"));
+}
+
+TEST_CASE("every run's scenario is checked before the first run starts, and by --dry-run, with "
+          "the experiment file's line of the bad key or value",
+          "[experiment][errors]") {
+  TempDir dir;
+  struct Case {
+    std::string body;
+    std::string says;
+  };
+  // experiment_text() takes lines 1-5; the body starts at line 6.
+  const std::vector<Case> cases = {
+      {"grid:\n  robots.cuont: [3, 4]\n", ":7: robots.cuont: unknown key"},
+      {"replications: 2\ngrid:\n  robots.count: [3, -1, 4]\n",
+       ":8: robots.count: must be between 1 and 100000, got \"-1\" (run c001-r0000: "
+       "robots.count=-1)"},
+      {"conditions:\n  - {name: A}\n  - {name: B, set: {comm.drop_probability: 2}}\n",
+       ":8: comm.drop_probability: must be a probability in [0, 1], got \"2\" (run c001-r0000"},
+      {"grid:\n  $k: [1, 0]\nderive:\n  robots.count: $k * 3\n",
+       ":9: robots.count: must be between 1 and 100000, got \"0\" (run c001-r0000"},
+      {"draw:\n  robots.placement.radius_m: {uniform: [-2, -1]}\n",
+       ":7: robots.placement.radius_m: must be between"},
+      {"grid:\n  controller.name: [random_walk, nobody]\n", ":7: controller.name:"},
+      {"grid:\n  sources[5].distance_m: [3]\n", ":7: sources[5].distance_m: index 5 is past the end"},
+  };
+  for (const Case& c : cases) {
+    const auto file = dir.write("e.yaml", experiment_text(c.body));
+    INFO(c.body);
+    const fs::path out = dir.path / "out";
+    Result r = swarm("experiment " + file + " --out " + out.string() + " --dry-run");
+    CHECK(r.code == 2);
+    CHECK_THAT(r.output, Catch::Contains(file + c.says));
+    CHECK_THAT(r.output, Catch::Contains("nothing was run"));
+    r = swarm("experiment " + file + " --out " + out.string() + " --jobs 2");
+    INFO(r.output);
+    CHECK(r.code == 2);
+    CHECK_THAT(r.output, Catch::Contains(file + c.says));
+    CHECK_FALSE(fs::exists(out));  // no run directory, no log of a failed run
+  }
+  // The scenario of a condition that is no file.
+  const auto dir_scenario = dir.write(
+      "d.yaml", experiment_text("conditions:\n  - {name: A}\n  - {name: B, scenario: " +
+                                dir.path.string() + "}\n"));
+  const Result r = swarm("experiment " + dir_scenario + " --out " + (dir.path / "o").string());
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Catch::Contains("scenario " + dir.path.string() + " is a directory"));
+  // A valid plan still plans and runs.
+  const auto good = dir.write("g.yaml", experiment_text("grid:\n  robots.count: [3, 4]\n"));
+  CHECK(swarm("experiment " + good + " --out " + (dir.path / "g").string() + " --dry-run").code == 0);
+}
+
+TEST_CASE("replications, seeds and numbers of the wrong type or range get the file and line, "
+          "not yaml-cpp's \"bad conversion\"",
+          "[experiment][errors]") {
+  TempDir dir;
+  struct Case {
+    std::string body;
+    std::string says;
+  };
+  const std::vector<Case> cases = {
+      {"replications: abc\n", ":6: replications: expected an integer from 1 to 100000, got \"abc\""},
+      {"replications: 0\n", ":6: replications: expected an integer from 1 to 100000, got \"0\""},
+      {"replications: -3\n", ":6: replications: expected an integer from 1 to 100000"},
+      {"replications: 2.5\n", ":6: replications: expected an integer from 1 to 100000"},
+      {"replications: 1e9\n", ":6: replications: expected an integer from 1 to 100000"},
+      {"replications: 99999999999999999999\n", ":6: replications: expected an integer"},
+      {"replications: [1]\n", ":6: replications: expected an integer from 1 to 100000, got a list"},
+      {"replications:\n", ":6: replications: expected an integer from 1 to 100000, got nothing"},
+      {"quick: {replications: x}\n", ":6: quick.replications: expected an integer"},
+      {"quick: {duration_s: soon}\n", ":6: quick.duration_s: expected a finite number"},
+      {"quick: {replicas: 2}\n", ":6: quick.replicas: unknown key"},
+      {"seed: -1\n", ":6: seed: the base seed is an integer from 0 to 18446744073709551615"},
+      {"seed: 99999999999999999999\n", ":6: seed: the base seed is an integer from 0"},
+      {"seed: 18446744073709551615\nreplications: 2\n", ":6: seed: 18446744073709551615 + 1"},
+      {"draw:\n  robots.placement.radius_m: {uniform: [a, 1]}\n",
+       ":7: draw.robots.placement.radius_m.uniform[0]: expected a finite number, got \"a\""},
+      {"draw:\n  robots.placement.radius_m: {uniform: [1, 2], decimals: 400}\n",
+       ":7: draw.robots.placement.radius_m.decimals: expected an integer from 0 to 15"},
+      {"draw:\n  robots.placement.radius_m: {uniform: [2, 1]}\n", "uniform: low is above high"},
+      {"grid:\n  robots.count: [3, ~]\n", ":7: grid.robots.count: no value"},
+      {"conditions:\n  - {name: [A]}\n", ":7: conditions: name: expected a plain value, got a list"},
+      {"grid:\n  [a, b]: [1]\n", ":7: grid: a key must be a plain name, got a list"},
+      {"name: [x]\n", ":6: name: expected a plain value, got a list"},
+  };
+  for (const Case& c : cases) {
+    const auto file = dir.write("e.yaml", experiment_text(c.body));
+    INFO(c.body);
+    const Result r = swarm("experiment " + file + " --out " + (dir.path / "o").string() + " --dry-run");
+    CHECK(r.code == 2);
+    CHECK_THAT(r.output, Catch::Contains(file + c.says));
+    CHECK_THAT(r.output, !Catch::Contains("bad conversion"));
+  }
+  // An empty override of the whole experiment is refused by its key too.
+  const auto empty = dir.write("n.yaml", experiment_text("", "2", "  comm.drop_probability:\n"));
+  const Result r = swarm("experiment " + empty + " --out " + (dir.path / "o").string() + " --dry-run");
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Catch::Contains(empty + ":6: set.comm.drop_probability: no value"));
+  CHECK_FALSE(fs::exists(dir.path / "o"));
+}
+
+TEST_CASE("an experiment of more runs than the limit is refused at its line before it is "
+          "expanded",
+          "[experiment][errors][limits]") {
+  TempDir dir;
+  std::string values = "[";
+  for (int i = 0; i < 1000; ++i) values += (i ? ", " : "") + std::to_string(i + 1);
+  values += "]";
+  // A 12 KB file of a 1000 x 1000 x 1000 grid: a billion runs, once over 5 GB before bad_alloc.
+  const auto cube = dir.write("cube.yaml", experiment_text("grid:\n  robots.count: " + values +
+                                                           "\n  $a: " + values + "\n  $b: " +
+                                                           values + "\n"));
+  const fs::path out = dir.path / "out";
+  Result r = swarm_test::swarm_limited({"experiment", cube, "--out", out.string(), "--dry-run"},
+                                       std::size_t{1} << 30);
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Catch::Contains(cube + ":6: the experiment expands to 1 condition x 1000 x "
+                                              "1000 x 1000 grid points x 1 replication = "
+                                              "1000000000 runs, more than the 100000"));
+  r = swarm_test::swarm_limited({"experiment", cube, "--out", out.string()}, std::size_t{1} << 30);
+  CHECK(r.code == 2);
+  CHECK_FALSE(fs::exists(out));
+  // Replications count too, from the file or the command line.
+  const auto reps = dir.write("reps.yaml", experiment_text("replications: 100000\ngrid:\n  "
+                                                           "robots.count: [3, 4]\n"));
+  r = swarm("experiment " + reps + " --out " + out.string() + " --dry-run");
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Catch::Contains(reps + ":7: the experiment expands to 1 condition x 2 grid "
+                                              "points x 100000 replications = 200000 runs"));
+  const auto small = dir.write("small.yaml", experiment_text("grid:\n  robots.count: [3, 4]\n"));
+  r = swarm("experiment " + small + " --out " + out.string() + " --dry-run --replications 60000");
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Catch::Contains("x 60000 replications (--replications) = 120000 runs"));
+  CHECK(swarm("experiment " + small + " --out " + out.string() + " --dry-run --replications "
+              "50000 --only 0/50000").code == 0);
+  CHECK_FALSE(fs::exists(out));
+}
+
+TEST_CASE("a plan at the run limit is made one run at a time: its dry run and its chunks fit in "
+          "bounded memory",
+          "[experiment][limits]") {
+  TempDir dir;
+  // 10 grid values of 20 000 characters each x 10 000 replications = 100 000 runs; held as a
+  // list, their results columns alone would take 2 GB.
+  std::string labels = "[";
+  for (int i = 0; i < 10; ++i) labels += (i ? ", " : "") + std::string(20000, static_cast<char>('a' + i));
+  labels += "]";
+  const auto file =
+      dir.write("big.yaml", experiment_text("replications: 10000\ngrid:\n  $label: " + labels + "\n"));
+  const fs::path out = dir.path / "out";
+  const std::size_t limit = std::size_t{1} << 30;  // 1 GiB of address space
+  Result r = swarm_test::swarm_limited(
+      {"experiment", file, "--out", out.string(), "--dry-run", "--only", "99999/100000"}, limit);
+  INFO(r.output.substr(0, 2000));
+  CHECK(r.code == 0);
+  CHECK_THAT(r.output, Catch::StartsWith("c009-r9999 seed 10000 "));
+  CHECK_THAT(r.output, Catch::EndsWith("1 runs of 100000 (--only 99999/100000)\n"));
+  r = swarm_test::swarm_limited(
+      {"experiment", file, "--out", out.string(), "--dry-run", "--only", "c004-r0017,c000-r0000"},
+      limit);
+  CHECK(r.code == 0);
+  CHECK_THAT(r.output, Catch::StartsWith("c000-r0000 seed 1 "));
+  CHECK_THAT(r.output, Catch::Contains("\nc004-r0017 seed 18 "));
+  // The whole dry run: 100 000 lines, each grid point's scenario checked once.
+  r = swarm_test::swarm_limited({"experiment", file, "--out", out.string(), "--dry-run"}, limit);
+  CHECK(r.code == 0);
+  CHECK(std::count(r.output.begin(), r.output.end(), '\n') == 100001);
+  CHECK_THAT(r.output, Catch::EndsWith("\n100000 runs\n"));
+  CHECK_FALSE(fs::exists(out));
 }

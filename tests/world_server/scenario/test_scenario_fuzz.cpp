@@ -1,8 +1,11 @@
 // Malformed scenarios, generated and hand-picked: each is refused as a scenario problem (every
-// issue with a message) or runs to a finite summary; none aborts, hangs or writes NaN.
+// issue with a message) or runs to a finite summary; none aborts, hangs or writes NaN. And
+// malformed experiment files, planned by `swarm experiment --dry-run` in bounded memory
+// (RLIMIT_AS): each is refused by file and line or planned.
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -10,6 +13,7 @@
 
 #include "support/cli.h"
 #include "support/files.h"
+#include "support/limited_run.h"
 #include "swarm/robot/random.h"
 #include "swarm/scenario/scenario.h"
 #include "swarm/run/simulation.h"
@@ -192,4 +196,118 @@ TEST_CASE("swarm check and swarm run exit 2 on malformed scenarios and write not
     CHECK_FALSE(std::filesystem::exists(out));
   }
   CHECK(refused >= 10);
+}
+
+// ---- Experiment files ------------------------------------------------------------------------
+
+namespace {
+
+// A shipped experiment file, its scenarios named by absolute paths (the mutants live elsewhere).
+std::string shipped_experiment(const std::string& name) {
+  std::string text = swarm_test::slurp(std::string(SWARM_SOURCE_DIR) + "/experiments/" + name);
+  const std::string rel = "../../scenarios/";
+  const std::string abs = std::string(SWARM_SOURCE_DIR) + "/scenarios/";
+  for (auto at = text.find(rel); at != std::string::npos; at = text.find(rel, at + abs.size())) {
+    text.replace(at, rel.size(), abs);
+  }
+  return text;
+}
+
+// The address space a `swarm experiment --dry-run` child may take: far more than any plan
+// needs, far less than the gigabytes an unbounded expansion asked for.
+constexpr std::size_t kExperimentMemory = std::size_t{1} << 30;
+
+// `swarm experiment FILE --dry-run --quick` in bounded memory: planned (exit 0, "N runs") or
+// refused naming the file (exit 2); never killed, never another error, nothing written.
+// Returns true when it was refused.
+bool refused_or_planned(const swarm_test::TempDir& dir, const std::string& text, int k) {
+  const std::string file = dir.write("x" + std::to_string(k) + ".yaml", text);
+  const auto out = dir.path / ("out" + std::to_string(k));
+  const swarm_test::Result r = swarm_test::swarm_limited(
+      {"experiment", file, "--out", out.string(), "--dry-run", "--quick"}, kExperimentMemory);
+  INFO(r.output.substr(0, 4000));
+  CHECK((r.code == 0 || r.code == 2));
+  CHECK_FALSE(std::filesystem::exists(out));
+  if (r.code == 2) {
+    CHECK_THAT(r.output, Catch::Contains(file));
+    CHECK_THAT(r.output, !Catch::Contains("bad conversion"));
+    CHECK_THAT(r.output, !Catch::Contains("bad_alloc"));
+  } else {
+    CHECK_THAT(r.output, Catch::EndsWith(" runs\n"));
+  }
+  return r.code == 2;
+}
+
+}  // namespace
+
+TEST_CASE("generated malformed experiment files are refused by file and line or planned, in "
+          "bounded memory",
+          "[experiment][fuzz]") {
+  const std::string bases[] = {shipped_experiment("study1/two_sources.yaml"),
+                               shipped_experiment("study1/density.yaml"),
+                               shipped_experiment("study2/two_sources.yaml"),
+                               shipped_experiment("study3/naming.yaml")};
+  swarm_test::TempDir dir;
+  Rng rng(stream_seed(2027, 3, RandomPurpose::kScenario));
+  int refused = 0, planned = 0;
+  for (int k = 0; k < 120; ++k) {
+    const std::string text = mutate(bases[k % 4], rng);
+    INFO("case " << k << ":\n" << text);
+    (refused_or_planned(dir, text, k) ? refused : planned)++;
+  }
+  CHECK(refused > 30);
+  CHECK(planned > 10);
+}
+
+TEST_CASE("experiment files built to take the machine are refused by file and line in bounded "
+          "memory",
+          "[experiment][fuzz][limits]") {
+  swarm_test::TempDir dir;
+  const std::string head = "scenario: " + std::string(SWARM_SOURCE_DIR) +
+                           "/scenarios/random_walk.yaml\n";
+  std::string thousand = "[";
+  for (int i = 0; i < 1000; ++i) thousand += (i ? "," : "") + std::to_string(i);
+  thousand += "]";
+  // Aliases: each level ten of the one before, 10^9 entries written out as one --set value.
+  std::string laughs = "set:\n  robots.placement.poses: &l0 [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\n";
+  for (int level = 1; level <= 9; ++level) {
+    const std::string prev = "*l" + std::to_string(level - 1);
+    laughs += "  $l" + std::to_string(level) + ": &l" + std::to_string(level) + " [";
+    for (int i = 0; i < 10; ++i) laughs += (i ? ", " : "") + prev;
+    laughs += "]\n";
+  }
+  std::string laughs_grid = "grid:\n  $l0: &g0 [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\n";
+  for (int level = 1; level <= 8; ++level) {
+    laughs_grid += "  $l" + std::to_string(level) + ": [&g" + std::to_string(level) + " [";
+    for (int i = 0; i < 10; ++i) laughs_grid += (i ? ", " : "") + ("*g" + std::to_string(level - 1));
+    laughs_grid += "]]\n";
+  }
+  const std::string deep = "set:\n  robots.count: " + std::string(100000, '[') + "\n";
+  struct Case {
+    std::string text;
+    std::string says;
+  };
+  const std::vector<Case> cases = {
+      {head + "grid:\n  $a: " + thousand + "\n  $b: " + thousand + "\n  $c: " + thousand + "\n",
+       ":2: the experiment expands to"},
+      {head + "replications: 100000\ngrid:\n  $a: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]\n",
+       ":3: the experiment expands to 1 condition x 10 grid points x 100000 replications"},
+      {head + "replications: 1000000\n", ":2: replications: expected an integer from 1 to 100000"},
+      {head + laughs, "expand to more than 1000000 entries"},
+      {head + laughs_grid, "expand to more than 1000000 entries"},
+      {head + deep, "not valid YAML"},
+      {head + "grid:\n  robots.count: [" + std::string(1 << 20, '1') + "]\n", "more than the"},
+  };
+  for (const Case& c : cases) {
+    const std::string file = dir.write("bomb.yaml", c.text);
+    INFO(c.text.substr(0, 600));
+    const auto out = dir.path / "out";
+    const swarm_test::Result r = swarm_test::swarm_limited(
+        {"experiment", file, "--out", out.string(), "--dry-run"}, kExperimentMemory);
+    INFO(r.output.substr(0, 4000));
+    CHECK(r.code == 2);
+    CHECK_THAT(r.output, Catch::Contains(file));
+    CHECK_THAT(r.output, Catch::Contains(c.says));
+    CHECK_FALSE(std::filesystem::exists(out));
+  }
 }
