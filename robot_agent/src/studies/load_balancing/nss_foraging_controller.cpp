@@ -85,8 +85,8 @@ void NssForagingController::init(const ControllerContext& context) {
   nest_params_.p_recruit = params.number("p_recruit");
   nest_params_.p_inhibit = params.number("p_inhibit");
   force_ = params.choice<Force>("force");
-  nest_params_.per_visit =
-      parse_nest_interaction(params.all().at("nest_interaction").get<std::string>(), std::string(kName) + ": ");
+  nest_params_.per_visit = parse_nest_interaction(
+      params.all().at("nest_interaction").get<std::string>(), std::string(kName) + ": ");
   nest_params_.p_leave = params.number("p_leave_nest");
   nest_params_.fallback_steps =
       std::max(1, static_cast<int>(std::lround(1.0 / context.dt_s)));  // the last second
