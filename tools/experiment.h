@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-#include "swarm/exit_codes.h"
+#include "swarm/robot/exit_codes.h"
 
 namespace swarm {
 

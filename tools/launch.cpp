@@ -17,16 +17,16 @@
 #include <map>
 #include <memory>
 #include <set>
-#include <sstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <thread>
 
 #include "host_plan.h"
-#include "swarm/command_line.h"
-#include "swarm/exit_codes.h"
 #include "swarm/idl/join_timeout.h"
 #include "swarm/idl/participant_ids.h"
 #include "swarm/idl/security_check.h"
+#include "swarm/robot/command_line.h"
+#include "swarm/robot/exit_codes.h"
 #include "swarm/run/run_recorder.h"
 #include "swarm/scenario/scenario.h"
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "swarm/exit_codes.h"
+#include "swarm/robot/exit_codes.h"
 
 namespace swarm {
 

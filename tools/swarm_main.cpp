@@ -17,16 +17,16 @@
 #include <string>
 #include <vector>
 
-#include "swarm/command_line.h"
-#include "swarm/control/controller.h"
-#include "swarm/exit_codes.h"
-#include "swarm/idl/participant_ids.h"
-#include "swarm/scenario/scenario.h"
-#include "swarm/run/simulation.h"
-#include "swarm/view/view_command.h"
 #include "experiment.h"
 #include "export.h"
 #include "launch.h"
+#include "swarm/control/controller.h"
+#include "swarm/idl/participant_ids.h"
+#include "swarm/robot/command_line.h"
+#include "swarm/robot/exit_codes.h"
+#include "swarm/run/simulation.h"
+#include "swarm/scenario/scenario.h"
+#include "swarm/view/view_command.h"
 
 namespace fs = std::filesystem;
 extern char** environ;

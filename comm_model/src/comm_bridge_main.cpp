@@ -14,13 +14,13 @@
 #include <optional>
 
 #include "swarm/comm/comm_model.h"
-#include "swarm/command_line.h"
-#include "swarm/exit_codes.h"
 #include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
 #include "swarm/idl/shared_memory_ports.h"
 #include "swarm/idl/world_watch.h"
+#include "swarm/robot/command_line.h"
+#include "swarm/robot/exit_codes.h"
 #include "swarm/scenario/scenario.h"
 #include "swarm_typesPubSubTypes.h"
 

@@ -3,6 +3,8 @@
 // frame with an actuator command through its RobotDriver: the controller in this process
 // (robot_agent, below) or a firmware over a link (robot_gateway). A new world session resets it.
 
+#include "swarm/agent/robot_agent_shell.h"
+
 #include <sched.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
@@ -19,17 +21,16 @@
 #include <thread>
 
 #include "swarm/agent/agent_shell.h"
-#include "swarm/agent/robot_agent_shell.h"
-#include "swarm/command_line.h"
-#include "swarm/exit_codes.h"
 #include "swarm/control/controller.h"
 #include "swarm/idl/cli.h"
 #include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
 #include "swarm/idl/shared_memory_ports.h"
 #include "swarm/idl/world_watch.h"
-#include "swarm/scenario/scenario.h"
+#include "swarm/robot/command_line.h"
+#include "swarm/robot/exit_codes.h"
 #include "swarm/robot/session_id.h"
+#include "swarm/scenario/scenario.h"
 #include "swarm_typesPubSubTypes.h"
 
 namespace {

@@ -2,6 +2,8 @@
 // and the comm bridge, runs the tick loop of the design in lockstep (or realtime) and writes the
 // same run directory as `swarm run`. Every line that decides behaviour is in the cores.
 
+#include "swarm/server/world_server_shell.h"
+
 #include <signal.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -18,20 +20,19 @@
 #include <sstream>
 #include <thread>
 
-#include "swarm/command_line.h"
-#include "swarm/exit_codes.h"
 #include "swarm/idl/cli.h"
+#include "swarm/idl/convert.h"
 #include "swarm/idl/join_timeout.h"
 #include "swarm/idl/kept_segments.h"
-#include "swarm/idl/convert.h"
 #include "swarm/idl/participant.h"
-#include "swarm/server/agent_table.h"
-#include "swarm/server/world_server_shell.h"
-#include "swarm/run/run_recorder.h"
-#include "swarm/scenario/scenario.h"
-#include "swarm/server/stall_watch.h"
-#include "swarm/run/tick_loop.h"
+#include "swarm/robot/command_line.h"
+#include "swarm/robot/exit_codes.h"
 #include "swarm/robot/session_id.h"
+#include "swarm/run/run_recorder.h"
+#include "swarm/run/tick_loop.h"
+#include "swarm/scenario/scenario.h"
+#include "swarm/server/agent_table.h"
+#include "swarm/server/stall_watch.h"
 #include "swarm_typesPubSubTypes.h"
 
 namespace {

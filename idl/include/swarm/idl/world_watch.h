@@ -14,7 +14,7 @@
 #include <optional>
 #include <string>
 
-#include "swarm/exit_codes.h"
+#include "swarm/robot/exit_codes.h"
 
 namespace swarm::idl {
 
@@ -213,7 +213,7 @@ class GiveUp {
 
 /// The --give-up-after help text, default and exit code shared by agents and the bridge.
 inline constexpr double kDefaultGiveUpS = 600.0;
-/// Exit code of a client that gave up waiting for a world (swarm/exit_codes.h).
+/// Exit code of a client that gave up waiting for a world (swarm/robot/exit_codes.h).
 using swarm::kExitGaveUp;
 inline constexpr const char* kGiveUpHelp =
     "Exit (code 4) after this long without hearing any world, s (0: wait for ever)";

@@ -10,13 +10,14 @@
 #include <string>
 
 #include "swarm/control/controller.h"
-#include "swarm/exit_codes.h"
 #include "swarm/idl/participant.h"
+#include "swarm/robot/exit_codes.h"
 #include "swarm/scenario/scenario.h"
 
 namespace swarm {
 
-/// Exit code of an agent or gateway whose join (or firmware) was refused (swarm/exit_codes.h).
+/// Exit code of an agent or gateway whose join (or firmware) was refused
+/// (swarm/robot/exit_codes.h).
 inline constexpr int kExitAgentRefused = kExitRefused;
 
 /// The shell's side, for a driver that answers from threads of its own (a gateway's link).

@@ -41,7 +41,8 @@ inline bool read_input_file(const std::string& path, std::size_t max_bytes, std:
   struct stat st {};
   // Checked before opening: opening a FIFO for reading waits for a writer.
   if (::stat(path.c_str(), &st) != 0) {
-    problem = errno == ENOENT ? "does not exist" : std::string("cannot be read: ") + std::strerror(errno);
+    problem =
+        errno == ENOENT ? "does not exist" : std::string("cannot be read: ") + std::strerror(errno);
     return false;
   }
   if (!S_ISREG(st.st_mode)) {

@@ -1,5 +1,5 @@
 #pragma once
-// What every swarmsim command line shares: parsing with the exit codes of swarm/exit_codes.h
+// What every swarmsim command line shares: parsing with the exit codes of swarm/robot/exit_codes.h
 // (2 for a bad command line, not CLI11's own 100-114) and the --seed option.
 
 #include <CLI/CLI.hpp>
@@ -9,7 +9,7 @@
 #include <string>
 #include <system_error>
 
-#include "swarm/exit_codes.h"
+#include "swarm/robot/exit_codes.h"
 
 namespace swarm {
 
