@@ -13,9 +13,9 @@
 #include <unordered_map>
 
 #include "swarm/control/controller.h"
-#include "swarm/scenario/input_file.h"
 #include "swarm/robot/geometry.h"
 #include "swarm/robot/random.h"
+#include "swarm/scenario/input_file.h"
 
 namespace swarm {
 namespace {
@@ -38,7 +38,15 @@ class Reader {
   Reader(std::string file, std::set<std::string> overridden)
       : file_(std::move(file)), overridden_(std::move(overridden)) {}
 
+  // Most problems listed: a file of a million bad values gets the first ones and a count,
+  // not gigabytes of messages.
+  static constexpr std::size_t kMaxIssues = 100;
+
   void issue(const YAML::Node& node, const std::string& path, const std::string& message) {
+    if (issues_.size() >= kMaxIssues) {
+      ++unlisted_;
+      return;
+    }
     ScenarioIssue i;
     i.key_path = path;
     i.message = message;
@@ -53,6 +61,17 @@ class Reader {
 
   std::vector<ScenarioIssue>& issues() { return issues_; }
 
+  // The issues, and a last one that counts those past kMaxIssues.
+  std::vector<ScenarioIssue> listed() const {
+    std::vector<ScenarioIssue> all = issues_;
+    if (unlisted_ > 0) {
+      all.push_back({file_, 0, "",
+                     "and " + std::to_string(unlisted_) + " more problems (the first " +
+                         std::to_string(kMaxIssues) + " are listed)"});
+    }
+    return all;
+  }
+
  private:
   bool is_overridden(const std::string& path) const {
     for (const auto& o : overridden_) {
@@ -64,6 +83,7 @@ class Reader {
   std::string file_;
   std::set<std::string> overridden_;
   std::vector<ScenarioIssue> issues_;
+  std::size_t unlisted_ = 0;
 };
 
 std::string scalar_text(const YAML::Node& n) {
@@ -806,7 +826,7 @@ Scenario read_root(const YAML::Node& root, const std::string& name,
       reader.issue(tree["robots"], "robots.count", e.what());
     }
   }
-  if (!reader.issues().empty()) throw ScenarioError(reader.issues());
+  if (!reader.issues().empty()) throw ScenarioError(reader.listed());
   return sc;
 }
 
