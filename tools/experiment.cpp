@@ -31,10 +31,10 @@
 
 #include "export.h"
 #include "shell_words.h"
+#include "swarm/robot/command_line.h"
+#include "swarm/scenario/input_file.h"
+#include "swarm/scenario/scenario.h"
 #include "sweep.h"
-#include "swarm/command_line.h"
-#include "swarm/world/input_file.h"
-#include "swarm/world/scenario.h"
 
 namespace fs = std::filesystem;
 extern char** environ;
@@ -96,8 +96,9 @@ struct FileReader {
       fail(file, at, what + ": no value (give one, or leave the key out for the default)");
     }
     if (!count_nodes(n, nodes)) {
-      fail(file, n, what + ": the values of this file expand to more than " +
-                        std::to_string(kMaxValueNodes) + " entries (aliases included)");
+      fail(file, n,
+           what + ": the values of this file expand to more than " +
+               std::to_string(kMaxValueNodes) + " entries (aliases included)");
     }
     if (n.IsScalar()) return n.Scalar();
     YAML::Emitter out;
@@ -105,28 +106,36 @@ struct FileReader {
     return out.c_str();
   }
 
-  std::string scalar(const YAML::Node& n, const std::string& what) {
-    if (!n.IsScalar()) fail(file, n, what + ": expected a plain value, got " + node_text(n));
+  // Where a problem of value `n` is reported: `line` when given (the line of its key: a value
+  // that is empty or starts on the next line has its mark there), else the value's own line.
+  [[noreturn]] void fail_value(const YAML::Node& n, int line, const std::string& what) {
+    fail_at(file, line > 0 ? line : line_of(n), what);
+  }
+
+  std::string scalar(const YAML::Node& n, const std::string& what, int line = 0) {
+    if (!n.IsScalar()) fail_value(n, line, what + ": expected a plain value, got " + node_text(n));
     return n.Scalar();
   }
 
-  long long integer(const YAML::Node& n, const std::string& what, long long lo, long long hi) {
+  long long integer(const YAML::Node& n, const std::string& what, long long lo, long long hi,
+                    int line = 0) {
     const std::string text = n.IsScalar() ? n.Scalar() : "";
     long long v = 0;
     const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
     if (text.empty() || ec != std::errc() || p != text.data() + text.size() || v < lo || v > hi) {
-      fail(file, n, what + ": expected an integer from " + std::to_string(lo) + " to " +
-                        std::to_string(hi) + ", got " + node_text(n));
+      fail_value(n, line,
+                 what + ": expected an integer from " + std::to_string(lo) + " to " +
+                     std::to_string(hi) + ", got " + node_text(n));
     }
     return v;
   }
 
-  double number(const YAML::Node& n, const std::string& what) {
+  double number(const YAML::Node& n, const std::string& what, int line = 0) {
     const std::string text = n.IsScalar() ? n.Scalar() : "";
     double v = 0;
     const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
     if (text.empty() || ec != std::errc() || p != text.data() + text.size() || !std::isfinite(v)) {
-      fail(file, n, what + ": expected a finite number, got " + node_text(n));
+      fail_value(n, line, what + ": expected a finite number, got " + node_text(n));
     }
     return v;
   }
@@ -138,8 +147,9 @@ struct FileReader {
       while (!what.empty() && (what.back() == '.' || what.back() == ' ' || what.back() == ':')) {
         what.pop_back();
       }
-      fail(file, it->first, (what.empty() ? "" : what + ": ") + "a key must be a plain name, got " +
-                                node_text(it->first));
+      fail(file, it->first,
+           (what.empty() ? "" : what + ": ") + "a key must be a plain name, got " +
+               node_text(it->first));
     }
     return it->first.Scalar();
   }
@@ -533,7 +543,8 @@ bool same_file_contents(const fs::path& a, const fs::path& b) {
   for (;;) {
     fa.read(ba, sizeof ba);
     fb.read(bb, sizeof bb);
-    if (fa.gcount() != fb.gcount() || std::memcmp(ba, bb, static_cast<std::size_t>(fa.gcount())) != 0) {
+    if (fa.gcount() != fb.gcount() ||
+        std::memcmp(ba, bb, static_cast<std::size_t>(fa.gcount())) != 0) {
       return false;
     }
     if (!fa || !fb) return !fa && !fb;
@@ -663,27 +674,40 @@ Experiment read_experiment(const std::string& path, const YAML::Node& root) {
                  {"name", "description", "scenario", "seed", "replications", "set", "conditions",
                   "grid", "draw", "derive", "quick"},
                  "");
-  if (root["name"]) e.name = in.scalar(root["name"], "name");
-  if (root["description"]) e.description = in.scalar(root["description"], "description");
-  if (root["scenario"]) e.scenario = resolve_scenario(dir, in.scalar(root["scenario"], "scenario"));
+  // The line of each top-level key: where its value's problems are reported.
+  std::map<std::string, int> at;
+  for (auto it = root.begin(); it != root.end(); ++it) at[it->first.Scalar()] = line_of(it->first);
+  if (root["name"]) e.name = in.scalar(root["name"], "name", at["name"]);
+  if (root["description"]) {
+    e.description = in.scalar(root["description"], "description", at["description"]);
+  }
+  if (root["scenario"]) {
+    e.scenario = resolve_scenario(dir, in.scalar(root["scenario"], "scenario", at["scenario"]));
+  }
+  e.seed_line = at["seed"];
+  e.replications_line = at["replications"];
+  e.grid_line = at["grid"];
+  e.quick_line = at["quick"];
   if (const YAML::Node n = root["seed"]) {
-    const auto seed = parse_seed(in.scalar(n, "seed"));
-    if (!seed) fail(path, n, "seed: the base seed is " + std::string(kSeedRange) + ", got " + node_text(n));
+    const auto seed = parse_seed(in.scalar(n, "seed", e.seed_line));
+    if (!seed) {
+      fail_at(path, e.seed_line,
+              "seed: the base seed is " + std::string(kSeedRange) + ", got " + node_text(n));
+    }
     e.base_seed = *seed;
-    e.seed_line = line_of(n);
   }
   const long long max_runs = static_cast<long long>(kMaxExperimentRuns);
   if (const YAML::Node n = root["replications"]) {
-    e.replications = static_cast<int>(in.integer(n, "replications", 1, max_runs));
-    e.replications_line = line_of(n);
+    e.replications =
+        static_cast<int>(in.integer(n, "replications", 1, max_runs, e.replications_line));
   }
   if (const YAML::Node q = root["quick"]) {
-    if (!q.IsMap()) fail(path, q, "quick: expected a map {replications: N, duration_s: S}");
+    if (!q.IsMap()) fail_at(path, e.quick_line, "quick: expected a map {replications: N, duration_s: S}");
     in.check_unique(q, "quick.");
     in.check_known(q, {"replications", "duration_s"}, "quick.");
-    e.quick_line = line_of(q);
     if (q["replications"]) {
-      e.quick_replications = static_cast<int>(in.integer(q["replications"], "quick.replications", 1, max_runs));
+      e.quick_replications =
+          static_cast<int>(in.integer(q["replications"], "quick.replications", 1, max_runs));
     }
     if (q["duration_s"]) {
       e.quick_duration_s = in.number(q["duration_s"], "quick.duration_s");
@@ -694,7 +718,7 @@ Experiment read_experiment(const std::string& path, const YAML::Node& root) {
 
   if (const YAML::Node conds = root["conditions"]) {
     if (!conds.IsSequence())
-      fail(path, conds, "conditions: expected a list of {name, scenario, set}");
+      fail_at(path, at["conditions"], "conditions: expected a list of {name, scenario, set}");
     std::set<std::string> names;
     for (const YAML::Node& c : conds) {
       if (!c.IsMap() || !c["name"]) fail(path, c, "conditions: each condition needs a name");
@@ -702,29 +726,31 @@ Experiment read_experiment(const std::string& path, const YAML::Node& root) {
       in.check_known(c, {"name", "scenario", "set"}, "conditions: ");
       ConditionSpec cs;
       cs.name = in.scalar(c["name"], "conditions: name");
-      if (!names.insert(cs.name).second) fail(path, c["name"], "conditions: " + cs.name + ": given twice");
+      if (!names.insert(cs.name).second)
+        fail(path, c["name"], "conditions: " + cs.name + ": given twice");
       if (c["scenario"]) {
-        cs.scenario = resolve_scenario(dir, in.scalar(c["scenario"], "conditions[" + cs.name + "].scenario"));
+        cs.scenario =
+            resolve_scenario(dir, in.scalar(c["scenario"], "conditions[" + cs.name + "].scenario"));
       }
       cs.set = in.read_set(c["set"], "conditions[" + cs.name + "].set");
       e.conditions.push_back(cs);
     }
-    if (e.conditions.empty()) fail(path, conds, "conditions: an empty list (leave the key out for none)");
+    if (e.conditions.empty())
+      fail_at(path, at["conditions"], "conditions: an empty list (leave the key out for none)");
   }
   if (e.scenario.empty()) {
     if (e.conditions.empty()) fail(path, root, "scenario: missing (no condition names one either)");
     for (const auto& c : e.conditions) {
       if (c.scenario.empty()) {
-        fail(path, root["conditions"],
+        fail_at(path, at["conditions"],
              "condition " + c.name + " has no scenario and there is no top-level scenario");
       }
     }
   }
 
   if (const YAML::Node grid = root["grid"]) {
-    if (!grid.IsMap()) fail(path, grid, "grid: expected a map of key.path: [values]");
+    if (!grid.IsMap()) fail_at(path, e.grid_line, "grid: expected a map of key.path: [values]");
     in.check_unique(grid, "grid.");
-    e.grid_line = line_of(grid);
     for (auto it = grid.begin(); it != grid.end(); ++it) {
       GridKey g;
       g.key = in.key(it, "grid.");
@@ -755,7 +781,7 @@ Experiment read_experiment(const std::string& path, const YAML::Node& root) {
   }
   if (const YAML::Node draw = root["draw"]) {
     if (!draw.IsMap())
-      fail(path, draw, "draw: expected a map of key.path: {uniform: [low, high], decimals: N}");
+      fail_at(path, at["draw"], "draw: expected a map of key.path: {uniform: [low, high], decimals: N}");
     in.check_unique(draw, "draw.");
     for (auto it = draw.begin(); it != draw.end(); ++it) {
       DrawSpec d;
@@ -765,18 +791,20 @@ Experiment read_experiment(const std::string& path, const YAML::Node& root) {
       if (!it->second.IsMap()) fail(path, it->second, what + ": expected {uniform: [low, high]}");
       in.check_known(it->second, {"uniform", "decimals"}, what + ".");
       const YAML::Node u = it->second["uniform"];
-      if (!u.IsSequence() || u.size() != 2) fail(path, it->second, what + ": expected {uniform: [low, high]}");
+      if (!u.IsSequence() || u.size() != 2)
+        fail(path, it->second, what + ": expected {uniform: [low, high]}");
       d.low = in.number(u[0], what + ".uniform[0]");
       d.high = in.number(u[1], what + ".uniform[1]");
       if (d.low > d.high) fail(path, u, what + ".uniform: low is above high");
       if (it->second["decimals"]) {
-        d.decimals = static_cast<int>(in.integer(it->second["decimals"], what + ".decimals", 0, 15));
+        d.decimals =
+            static_cast<int>(in.integer(it->second["decimals"], what + ".decimals", 0, 15));
       }
       e.draws.push_back(d);
     }
   }
   if (const YAML::Node derive = root["derive"]) {
-    if (!derive.IsMap()) fail(path, derive, "derive: expected a map of key.path: expression");
+    if (!derive.IsMap()) fail_at(path, at["derive"], "derive: expected a map of key.path: expression");
     in.check_unique(derive, "derive.");
     for (auto it = derive.begin(); it != derive.end(); ++it) {
       const std::string k = in.key(it, "derive.");
@@ -839,7 +867,8 @@ ExperimentPlan::ExperimentPlan(Experiment experiment, std::optional<int> replica
   }
   for (const auto& g : e_.grid) points_ *= g.values.size();
   size_ = conditions * points_ * static_cast<std::size_t>(reps_);
-  if (e_.base_seed > std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(reps_ - 1)) {
+  if (e_.base_seed >
+      std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(reps_ - 1)) {
     fail_at(e_.file, e_.seed_line,
             "seed: " + std::to_string(e_.base_seed) + " + " + std::to_string(reps_ - 1) +
                 " (the last replication's seed) is past the largest seed, 2^64 - 1");
@@ -908,8 +937,8 @@ PlannedRun ExperimentPlan::at(std::size_t i) const {
     put(d.key, number_text(std::round(v * scale) / scale), d.line, true);
   }
   for (const auto& o : e.derive) {
-    const std::string where = e.file + (o.line > 0 ? ":" + std::to_string(o.line) : "") +
-                              ": derive." + o.key + ": ";
+    const std::string where =
+        e.file + (o.line > 0 ? ":" + std::to_string(o.line) : "") + ": derive." + o.key + ": ";
     auto lookup = [&](const std::string& name) {
       for (auto it = values.rbegin(); it != values.rend(); ++it) {
         if (it->first != name) continue;
@@ -951,11 +980,14 @@ std::string describe(const ExperimentPlan& plan, const PlannedRun& r, const Scen
     for (std::size_t j = r.sets.size(); j-- > 0;) {
       const std::string key = r.sets[j].substr(0, r.sets[j].find('='));
       const auto covers = [](const std::string& outer, const std::string& inner) {
-        return inner == outer || inner.rfind(outer + ".", 0) == 0 || inner.rfind(outer + "[", 0) == 0;
+        return inner == outer || inner.rfind(outer + ".", 0) == 0 ||
+               inner.rfind(outer + "[", 0) == 0;
       };
       if (!covers(key, issue.key_path) && !covers(issue.key_path, key)) continue;
-      return file + (r.set_lines[j] > 0 ? ":" + std::to_string(r.set_lines[j]) : "") + ": " +
-             what + " (run " + r.id + ": " + r.sets[j] + ")";
+      // The override as the run got it, cut short: a value may be long (a list of poses).
+      const std::string set = r.sets[j].size() <= 80 ? r.sets[j] : r.sets[j].substr(0, 77) + "...";
+      return file + (r.set_lines[j] > 0 ? ":" + std::to_string(r.set_lines[j]) : "") + ": " + what +
+             " (run " + r.id + ": " + set + ")";
     }
     return file + ": run " + r.id + ": --set: " + what;
   }
@@ -988,14 +1020,12 @@ void check_runs(const ExperimentPlan& plan, const std::vector<std::size_t>& indi
       refused = true;
       ++bad_runs;
       for (const ScenarioIssue& issue : err.issues()) {
-        const std::string line = describe(plan, r, issue);
-        const std::string plain = line.substr(0, line.find(" (run "));
-        if (!seen.insert(plain).second) continue;
-        if (problems.size() < kShown) {
-          problems.push_back(line);
-        } else {
+        if (problems.size() >= kShown) {  // counted, no longer compared
           ++more;
+          continue;
         }
+        const std::string line = describe(plan, r, issue);
+        if (seen.insert(line.substr(0, line.find(" (run "))).second) problems.push_back(line);
       }
     };
     std::vector<std::string> sets = r.sets;  // as `swarm run ... --seed N --set ...` loads it
@@ -1016,8 +1046,9 @@ void check_runs(const ExperimentPlan& plan, const std::vector<std::size_t>& indi
           p.emplace(text, r.scenario);
         } catch (const ScenarioError& err) {
           report(err);
-          const bool own = std::any_of(err.issues().begin(), err.issues().end(),
-                                       [](const ScenarioIssue& issue) { return issue.file != "--set"; });
+          const bool own =
+              std::any_of(err.issues().begin(), err.issues().end(),
+                          [](const ScenarioIssue& issue) { return issue.file != "--set"; });
           if (!own) p.emplace(text, r.scenario);
         }
       }
@@ -1039,7 +1070,7 @@ void check_runs(const ExperimentPlan& plan, const std::vector<std::size_t>& indi
   std::string text = "invalid experiment: the scenarios of " + std::to_string(bad_runs) + " of " +
                      std::to_string(indices.size()) + " runs are refused, nothing was run:\n";
   for (const auto& p : problems) text += "  " + p + "\n";
-  if (more > 0) text += "  and " + std::to_string(more) + " more problems\n";
+  if (more > 0) text += "  and " + std::to_string(more) + " more problems of these runs\n";
   text.pop_back();
   throw BadInput(text);
 }
@@ -1069,7 +1100,8 @@ KeyValues result_row(const std::string& out_dir, const PlannedRun& r) {
 std::size_t write_results(const std::string& out_dir, const RunList& runs) {
   // First the columns, from every row; then the rows, read again: no table is held.
   std::vector<std::string> columns = {"run_id"};
-  for (std::size_t i = 0; i < runs.size(); ++i) merge_columns(columns, result_row(out_dir, runs.at(i)));
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    merge_columns(columns, result_row(out_dir, runs.at(i)));
   std::map<std::string, std::size_t> column_index;
   for (std::size_t c = 0; c < columns.size(); ++c) column_index.emplace(columns[c], c);
   const fs::path tmp = temporary_for(fs::path(out_dir) / "results.csv");
@@ -1114,8 +1146,9 @@ bool run_done(const std::string& out_dir, const PlannedRun& r, const std::string
 
 int run_experiment(const ExperimentOptions& o) {
   if (!o.emit.empty() && (o.dry_run || !o.only.empty())) {
-    throw BadInput("--emit writes a job file for every run: it takes neither --only nor "
-                   "--dry-run (its tasks run --only; see docs/cluster.md)");
+    throw BadInput(
+        "--emit writes a job file for every run: it takes neither --only nor "
+        "--dry-run (its tasks run --only; see docs/cluster.md)");
   }
   // Counted, not expanded: each run is made from its index when it is needed.
   const ExperimentPlan plan(load_experiment(o.file), o.replications, o.quick);
@@ -1355,8 +1388,9 @@ std::optional<int> ExperimentCommands::run() const {
       return merge_experiment(options_.out_dir.empty() ? options_.file : options_.out_dir);
     }
     if (options_.out_dir.empty()) {
-      throw BadInput("swarm experiment: --out DIR is required (the experiment directory), "
-                     "except with --merge");
+      throw BadInput(
+          "swarm experiment: --out DIR is required (the experiment directory), "
+          "except with --merge");
     }
     if ((options_.chunks || options_.chunk_size) && options_.emit.empty()) {
       throw BadInput("--chunks and --chunk-size go with --emit");

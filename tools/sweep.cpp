@@ -182,8 +182,8 @@ int emit_jobs(const ExperimentOptions& o, const Experiment& e, std::size_t runs,
     // Slurm reads #SBATCH lines itself: no shell quoting there, and % starts a file pattern.
     if (out.string().find_first_of(" \t\n'\"%\\") != std::string::npos) {
       throw BadInput("--emit slurm: the experiment directory " + out.string() +
-                               " holds a blank, quote, backslash or %, which #SBATCH --output "
-                               "cannot take; choose another --out");
+                     " holds a blank, quote, backslash or %, which #SBATCH --output "
+                     "cannot take; choose another --out");
     }
     if (n > kSlurmMaxArrayTasks) {
       std::fprintf(stderr,
@@ -273,9 +273,10 @@ int emit_jobs(const ExperimentOptions& o, const Experiment& e, std::size_t runs,
 int merge_experiment(const std::string& dir) {
   const fs::path d(dir);
   if (fs::is_regular_file(d)) {
-    throw BadInput("--merge takes the experiment directory (swarm experiment DIR --merge, or "
-                   "FILE --out DIR --merge), not the file " +
-                   dir);
+    throw BadInput(
+        "--merge takes the experiment directory (swarm experiment DIR --merge, or "
+        "FILE --out DIR --merge), not the file " +
+        dir);
   }
   const fs::path plan_file = d / "experiment.json";
   if (!fs::exists(plan_file)) {
