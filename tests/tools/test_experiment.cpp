@@ -297,12 +297,12 @@ TEST_CASE("a failing run is reported with its seed and log and the other runs co
   // Every run's scenario is valid (an invalid one is refused before any run starts): the
   // 2000 s run fails as it runs, when its time series passes the file size limit (ulimit -f:
   // 64 blocks of 512 or 1024 bytes) that the 2 s runs stay under.
-  const auto file = dir.write(
-      "e.yaml", experiment_text("replications: 2\ngrid:\n  duration_s: [2, 2000, 3]\n"));
+  const auto file =
+      dir.write("e.yaml", experiment_text("replications: 2\ngrid:\n  duration_s: [2, 2000, 3]\n"));
   const fs::path out = dir.path / "out";
-  const Result r = swarm_test::shell("ulimit -f 64 && " + std::string(SWARM_BIN_DIR) +
-                                     "/swarm experiment " + file + " --out " + out.string() +
-                                     " --jobs 2");
+  const Result r =
+      swarm_test::shell("ulimit -f 64 && " + std::string(SWARM_BIN_DIR) + "/swarm experiment " +
+                        file + " --out " + out.string() + " --jobs 2");
   INFO(r.output);
   CHECK(r.code == 1);
   const std::string log = (out / "runs" / "c001-r0000" / "log.txt").string();
@@ -468,9 +468,10 @@ TEST_CASE("swarm render draws a recorded run at the chosen times", "[experiment]
   CHECK_THAT(none.output, Catch::Contains("recording.mcap not found"));
 }
 
-TEST_CASE("every run's scenario is checked before the first run starts, and by --dry-run, with "
-          "the experiment file's line of the bad key or value",
-          "[experiment][errors]") {
+TEST_CASE(
+    "every run's scenario is checked before the first run starts, and by --dry-run, with "
+    "the experiment file's line of the bad key or value",
+    "[experiment][errors]") {
   TempDir dir;
   struct Case {
     std::string body;
@@ -489,7 +490,8 @@ TEST_CASE("every run's scenario is checked before the first run starts, and by -
       {"draw:\n  robots.placement.radius_m: {uniform: [-2, -1]}\n",
        ":7: robots.placement.radius_m: must be between"},
       {"grid:\n  controller.name: [random_walk, nobody]\n", ":7: controller.name:"},
-      {"grid:\n  sources[5].distance_m: [3]\n", ":7: sources[5].distance_m: index 5 is past the end"},
+      {"grid:\n  sources[5].distance_m: [3]\n",
+       ":7: sources[5].distance_m: index 5 is past the end"},
   };
   for (const Case& c : cases) {
     const auto file = dir.write("e.yaml", experiment_text(c.body));
@@ -506,27 +508,30 @@ TEST_CASE("every run's scenario is checked before the first run starts, and by -
     CHECK_FALSE(fs::exists(out));  // no run directory, no log of a failed run
   }
   // The scenario of a condition that is no file.
-  const auto dir_scenario = dir.write(
-      "d.yaml", experiment_text("conditions:\n  - {name: A}\n  - {name: B, scenario: " +
-                                dir.path.string() + "}\n"));
+  const auto dir_scenario =
+      dir.write("d.yaml", experiment_text("conditions:\n  - {name: A}\n  - {name: B, scenario: " +
+                                          dir.path.string() + "}\n"));
   const Result r = swarm("experiment " + dir_scenario + " --out " + (dir.path / "o").string());
   CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("scenario " + dir.path.string() + " is a directory"));
   // A valid plan still plans and runs.
   const auto good = dir.write("g.yaml", experiment_text("grid:\n  robots.count: [3, 4]\n"));
-  CHECK(swarm("experiment " + good + " --out " + (dir.path / "g").string() + " --dry-run").code == 0);
+  CHECK(swarm("experiment " + good + " --out " + (dir.path / "g").string() + " --dry-run").code ==
+        0);
 }
 
-TEST_CASE("replications, seeds and numbers of the wrong type or range get the file and line, "
-          "not yaml-cpp's \"bad conversion\"",
-          "[experiment][errors]") {
+TEST_CASE(
+    "replications, seeds and numbers of the wrong type or range get the file and line, "
+    "not yaml-cpp's \"bad conversion\"",
+    "[experiment][errors]") {
   TempDir dir;
   struct Case {
     std::string body;
     std::string says;
   };
   const std::vector<Case> cases = {
-      {"replications: abc\n", ":6: replications: expected an integer from 1 to 100000, got \"abc\""},
+      {"replications: abc\n",
+       ":6: replications: expected an integer from 1 to 100000, got \"abc\""},
       {"replications: 0\n", ":6: replications: expected an integer from 1 to 100000, got \"0\""},
       {"replications: -3\n", ":6: replications: expected an integer from 1 to 100000"},
       {"replications: 2.5\n", ":6: replications: expected an integer from 1 to 100000"},
@@ -544,39 +549,44 @@ TEST_CASE("replications, seeds and numbers of the wrong type or range get the fi
        ":7: draw.robots.placement.radius_m.uniform[0]: expected a finite number, got \"a\""},
       {"draw:\n  robots.placement.radius_m: {uniform: [1, 2], decimals: 400}\n",
        ":7: draw.robots.placement.radius_m.decimals: expected an integer from 0 to 15"},
-      {"draw:\n  robots.placement.radius_m: {uniform: [2, 1]}\n", "uniform: low is above high"},
+      {"draw:\n  robots.placement.radius_m: {uniform: [2, 1]}\n",
+       ":7: draw.robots.placement.radius_m.uniform: low is above high"},
       {"grid:\n  robots.count: [3, ~]\n", ":7: grid.robots.count: no value"},
-      {"conditions:\n  - {name: [A]}\n", ":7: conditions: name: expected a plain value, got a list"},
+      {"conditions:\n  - {name: [A]}\n",
+       ":7: conditions: name: expected a plain value, got a list"},
       {"grid:\n  [a, b]: [1]\n", ":7: grid: a key must be a plain name, got a list"},
       {"name: [x]\n", ":6: name: expected a plain value, got a list"},
   };
   for (const Case& c : cases) {
     const auto file = dir.write("e.yaml", experiment_text(c.body));
     INFO(c.body);
-    const Result r = swarm("experiment " + file + " --out " + (dir.path / "o").string() + " --dry-run");
+    const Result r =
+        swarm("experiment " + file + " --out " + (dir.path / "o").string() + " --dry-run");
     CHECK(r.code == 2);
     CHECK_THAT(r.output, Catch::Contains(file + c.says));
     CHECK_THAT(r.output, !Catch::Contains("bad conversion"));
   }
   // An empty override of the whole experiment is refused by its key too.
   const auto empty = dir.write("n.yaml", experiment_text("", "2", "  comm.drop_probability:\n"));
-  const Result r = swarm("experiment " + empty + " --out " + (dir.path / "o").string() + " --dry-run");
+  const Result r =
+      swarm("experiment " + empty + " --out " + (dir.path / "o").string() + " --dry-run");
   CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains(empty + ":6: set.comm.drop_probability: no value"));
   CHECK_FALSE(fs::exists(dir.path / "o"));
 }
 
-TEST_CASE("an experiment of more runs than the limit is refused at its line before it is "
-          "expanded",
-          "[experiment][errors][limits]") {
+TEST_CASE(
+    "an experiment of more runs than the limit is refused at its line before it is "
+    "expanded",
+    "[experiment][errors][limits]") {
   TempDir dir;
   std::string values = "[";
   for (int i = 0; i < 1000; ++i) values += (i ? ", " : "") + std::to_string(i + 1);
   values += "]";
   // A 12 KB file of a 1000 x 1000 x 1000 grid: a billion runs, once over 5 GB before bad_alloc.
-  const auto cube = dir.write("cube.yaml", experiment_text("grid:\n  robots.count: " + values +
-                                                           "\n  $a: " + values + "\n  $b: " +
-                                                           values + "\n"));
+  const auto cube =
+      dir.write("cube.yaml", experiment_text("grid:\n  robots.count: " + values +
+                                             "\n  $a: " + values + "\n  $b: " + values + "\n"));
   const fs::path out = dir.path / "out";
   Result r = swarm_test::swarm_limited({"experiment", cube, "--out", out.string(), "--dry-run"},
                                        std::size_t{1} << 30);
@@ -598,22 +608,26 @@ TEST_CASE("an experiment of more runs than the limit is refused at its line befo
   r = swarm("experiment " + small + " --out " + out.string() + " --dry-run --replications 60000");
   CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("x 60000 replications (--replications) = 120000 runs"));
-  CHECK(swarm("experiment " + small + " --out " + out.string() + " --dry-run --replications "
-              "50000 --only 0/50000").code == 0);
+  CHECK(swarm("experiment " + small + " --out " + out.string() +
+              " --dry-run --replications "
+              "50000 --only 0/50000")
+            .code == 0);
   CHECK_FALSE(fs::exists(out));
 }
 
-TEST_CASE("a plan at the run limit is made one run at a time: its dry run and its chunks fit in "
-          "bounded memory",
-          "[experiment][limits]") {
+TEST_CASE(
+    "a plan at the run limit is made one run at a time: its dry run and its chunks fit in "
+    "bounded memory",
+    "[experiment][limits]") {
   TempDir dir;
   // 10 grid values of 20 000 characters each x 10 000 replications = 100 000 runs; held as a
   // list, their results columns alone would take 2 GB.
   std::string labels = "[";
-  for (int i = 0; i < 10; ++i) labels += (i ? ", " : "") + std::string(20000, static_cast<char>('a' + i));
+  for (int i = 0; i < 10; ++i)
+    labels += (i ? ", " : "") + std::string(20000, static_cast<char>('a' + i));
   labels += "]";
-  const auto file =
-      dir.write("big.yaml", experiment_text("replications: 10000\ngrid:\n  $label: " + labels + "\n"));
+  const auto file = dir.write(
+      "big.yaml", experiment_text("replications: 10000\ngrid:\n  $label: " + labels + "\n"));
   const fs::path out = dir.path / "out";
   const std::size_t limit = std::size_t{1} << 30;  // 1 GiB of address space
   Result r = swarm_test::swarm_limited(

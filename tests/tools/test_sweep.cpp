@@ -95,7 +95,7 @@ TEST_CASE("the run selection takes run ids too, and refuses unknown ids and impo
   for (const std::string bad : {"3/3", "-1/3", "1/0", "x/2", "c009-r0000"}) {
     INFO(bad);
     const Result r = swarm("experiment " + file + " --out " + out.string() + " --only " + bad);
-    CHECK(r.code == 1);
+    CHECK(r.code == 2);
     CHECK_THAT(r.output, Catch::Contains("--only"));
   }
   CHECK_FALSE(fs::exists(out / "runs" / "c000-r0000"));
@@ -322,21 +322,21 @@ TEST_CASE("emit and merge refuse what they cannot do, before anything runs", "[s
   const std::string file = dir.write("e.yaml", swarm_test::small_sweep_text());
   const fs::path out = dir.path / "out";
   Result r = swarm("experiment " + file + " --out " + out.string() + " --emit slurm --only 0/2");
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("--emit writes a job file for every run"));
   r = swarm("experiment " + file + " --out " + out.string() + " --emit pbs");
-  CHECK(r.code != 0);
+  CHECK(r.code == 2);
   r = swarm("experiment " + file + " --out " + out.string() + " --chunks 3");
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("go with --emit"));
   r = swarm("experiment " + file + " --merge");
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("not the file"));
   r = swarm("experiment " + dir.path.string() + " --merge");
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("no experiment.json"));
   r = swarm("experiment " + file);
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("--out DIR is required"));
   CHECK_FALSE(fs::exists(out));
 
@@ -344,7 +344,7 @@ TEST_CASE("emit and merge refuse what they cannot do, before anything runs", "[s
   REQUIRE(swarm("experiment " + file + " --out " + out.string() + " --only 0/6").code == 0);
   const std::string seed30 = dir.write("seed30.yaml", swarm_test::small_sweep_text(3, 30));
   r = swarm("experiment " + seed30 + " --out " + out.string() + " --emit slurm");
-  CHECK(r.code == 1);
+  CHECK(r.code == 2);
   CHECK_THAT(r.output, Catch::Contains("holds a completed run of a different plan"));
   CHECK_FALSE(fs::exists(out / "slurm_array.sh"));
 }

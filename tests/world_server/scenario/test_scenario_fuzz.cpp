@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -15,8 +16,8 @@
 #include "support/files.h"
 #include "support/limited_run.h"
 #include "swarm/robot/random.h"
-#include "swarm/scenario/scenario.h"
 #include "swarm/run/simulation.h"
+#include "swarm/scenario/scenario.h"
 
 using namespace swarm;
 
@@ -240,31 +241,34 @@ bool refused_or_planned(const swarm_test::TempDir& dir, const std::string& text,
 
 }  // namespace
 
-TEST_CASE("generated malformed experiment files are refused by file and line or planned, in "
-          "bounded memory",
-          "[experiment][fuzz]") {
-  const std::string bases[] = {shipped_experiment("study1/two_sources.yaml"),
-                               shipped_experiment("study1/density.yaml"),
-                               shipped_experiment("study2/two_sources.yaml"),
-                               shipped_experiment("study3/naming.yaml")};
+TEST_CASE(
+    "generated malformed experiment files are refused by file and line or planned, in "
+    "bounded memory",
+    "[experiment][fuzz]") {
+  const std::string bases[] = {
+      shipped_experiment("study1/two_sources.yaml"), shipped_experiment("study1/density.yaml"),
+      shipped_experiment("study2/two_sources.yaml"), shipped_experiment("study3/naming.yaml")};
   swarm_test::TempDir dir;
   Rng rng(stream_seed(2027, 3, RandomPurpose::kScenario));
   int refused = 0, planned = 0;
-  for (int k = 0; k < 120; ++k) {
+  for (int k = 0; k < 300; ++k) {
     const std::string text = mutate(bases[k % 4], rng);
     INFO("case " << k << ":\n" << text);
     (refused_or_planned(dir, text, k) ? refused : planned)++;
   }
-  CHECK(refused > 30);
-  CHECK(planned > 10);
+  std::printf("experiment files: %d refused, %d planned\n", refused, planned);
+  // Both outcomes occur (a generator that only breaks, or never breaks, tests little).
+  CHECK(refused > 60);
+  CHECK(planned > 30);
 }
 
-TEST_CASE("experiment files built to take the machine are refused by file and line in bounded "
-          "memory",
-          "[experiment][fuzz][limits]") {
+TEST_CASE(
+    "experiment files built to take the machine are refused by file and line in bounded "
+    "memory",
+    "[experiment][fuzz][limits]") {
   swarm_test::TempDir dir;
-  const std::string head = "scenario: " + std::string(SWARM_SOURCE_DIR) +
-                           "/scenarios/random_walk.yaml\n";
+  const std::string head =
+      "scenario: " + std::string(SWARM_SOURCE_DIR) + "/scenarios/random_walk.yaml\n";
   std::string thousand = "[";
   for (int i = 0; i < 1000; ++i) thousand += (i ? "," : "") + std::to_string(i);
   thousand += "]";
@@ -279,7 +283,8 @@ TEST_CASE("experiment files built to take the machine are refused by file and li
   std::string laughs_grid = "grid:\n  $l0: &g0 [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\n";
   for (int level = 1; level <= 8; ++level) {
     laughs_grid += "  $l" + std::to_string(level) + ": [&g" + std::to_string(level) + " [";
-    for (int i = 0; i < 10; ++i) laughs_grid += (i ? ", " : "") + ("*g" + std::to_string(level - 1));
+    for (int i = 0; i < 10; ++i)
+      laughs_grid += (i ? ", " : "") + ("*g" + std::to_string(level - 1));
     laughs_grid += "]]\n";
   }
   const std::string deep = "set:\n  robots.count: " + std::string(100000, '[') + "\n";
