@@ -309,7 +309,7 @@ TEST_CASE("swarm export --csv gives the CSV recording byte for byte", "[recordin
   }
   // Errors say what is missing.
   const Result none = swarm_test::swarm("export " + dir.path.string() + " --csv");
-  CHECK(none.code == 1);
+  CHECK(none.code == 2);  // README, exit codes: a directory without what the command reads
   CHECK_THAT(none.output, Catch::Contains("recording.mcap not found"));
   const Result no_format =
       swarm_test::swarm("export " + (dir.path / "random_walk").string());
