@@ -185,7 +185,7 @@ grid:
   // Labels need a $variable: a scenario key cannot take a map of labels.
   const auto bad = dir.write("c.yaml", experiment_text("grid:\n  robots.count: {a: {}}\n"));
   const Result refused = swarm("experiment " + bad + " --out " + (dir.path / "o").string());
-  CHECK(refused.code == 1);
+  CHECK(refused.code == 2);  // a refused experiment file (README, exit codes)
   CHECK_THAT(refused.output, Catch::Contains("needs a $variable key"));
 }
 
