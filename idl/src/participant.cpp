@@ -188,6 +188,10 @@ dds::DataReaderQos state_reader_qos(int depth) {
                             depth);
 }
 
+dds::DataReaderQos join_reply_reader_qos() {
+  return reliable_keep_last(dds::DATAREADER_QOS_DEFAULT, dds::VOLATILE_DURABILITY_QOS, 4);
+}
+
 dds::DataWriterQos stream_writer_qos(int depth, bool shared_memory) {
   dds::DataWriterQos q = stream_qos(
       reliable_keep_last(dds::DATAWRITER_QOS_DEFAULT, dds::VOLATILE_DURABILITY_QOS, depth),

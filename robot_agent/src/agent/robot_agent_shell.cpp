@@ -52,9 +52,19 @@ class CallbackListener : public dds::DataReaderListener {
       if (info.valid_data) f_(sample);
     }
   }
+  // The reader's matched writers, kept here so that the agent's thread never asks the reader
+  // (get_subscription_matched_status) while it holds the agent's mutex: Fast DDS holds the
+  // reader's lock while it calls on_data_available, whose callback takes the agent's mutex
+  // (seen when the join-reply reader was asked that way: 11 of 640 agents deadlocked).
+  void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) override {
+    matched_ = s.current_count;
+  }
+  int matched() const { return matched_; }
+  void reset() { matched_ = 0; }  // a new reader, on a new participant
 
  private:
   std::function<void(const Sample&)> f_;
+  std::atomic<int> matched_{0};
 };
 
 class Agent : public AgentLink {
@@ -85,6 +95,8 @@ class Agent : public AgentLink {
   // threads, which take mutex_.
   bool connect() {
     node_.reset();
+    frame_listener_.reset();
+    reply_listener_.reset();
     idl::check_security_credentials(client_options(dds_options_));  // before waiting for the world
     if (!idl::wait_for_discovery_server(dds_options_, "robot " + std::to_string(id_), [this] {
           return g_stop.load() || give_up_.due(Clock::now());
@@ -103,11 +115,11 @@ class Agent : public AgentLink {
           node_->topic<swarm_dds::LinkRejectionsPubSubType>(idl::topics::kLinkRejections),
           idl::state_writer_qos());
     }
-    frame_reader_ = node_->reader(node_->topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(id_)),
-                 node_->stream_reader_qos(2), &frame_listener_);
-    auto reply_qos = idl::state_reader_qos(4);
-    node_->reader(node_->topic<swarm_dds::JoinReplyPubSubType>(idl::topics::kJoinReply), reply_qos,
-                 &reply_listener_);
+    node_->reader(node_->topic<swarm_dds::SensorFramePubSubType>(idl::topics::frame(id_)),
+                  node_->stream_reader_qos(2), &frame_listener_);
+    // Volatile: none of the replies to the robots that joined before (idl::join_reply_reader_qos).
+    node_->reader(node_->topic<swarm_dds::JoinReplyPubSubType>(idl::topics::kJoinReply),
+                  idl::join_reply_reader_qos(), &reply_listener_);
     node_->reader(node_->topic<swarm_dds::RunStatusPubSubType>(idl::topics::kRunStatus),
                  idl::state_reader_qos(), &status_listener_);
     node_->reader(node_->topic<swarm_dds::RunConfigPubSubType>(idl::topics::kRunConfig),
@@ -139,14 +151,13 @@ class Agent : public AgentLink {
         last_wait_report_ = Clock::now();
         dds::PublicationMatchedStatus w;
         command_writer_->get_publication_matched_status(w);
-        dds::SubscriptionMatchedStatus r;
-        frame_reader_->get_subscription_matched_status(r);
         spdlog::info("robot {}: waiting to join: run config {}, frame reader matched {}, command "
-                     "writer matched {}", id_, config_ ? "received" : "not yet", r.current_count,
+                     "writer matched {}", id_, config_ ? "received" : "not yet", frame_listener_.matched(),
                      w.current_count);
       }
       // Join once this agent's frame reader and command writer are matched with the world, so
-      // that no sample of tick 0 can be lost; ask again if no reply comes.
+      // that no sample of tick 0 can be lost, and its reply reader, which is volatile; ask again
+      // if no reply comes.
       if (config_ && scenario_ && !joined_ && !starting_ && !refused_ &&
           Clock::now() - last_join_ > std::chrono::seconds(2) && endpoints_matched() &&
           driver_.can_join()) {
@@ -409,9 +420,7 @@ class Agent : public AgentLink {
   bool endpoints_matched() {
     dds::PublicationMatchedStatus w;
     command_writer_->get_publication_matched_status(w);
-    dds::SubscriptionMatchedStatus r;
-    frame_reader_->get_subscription_matched_status(r);
-    return w.current_count > 0 && r.current_count > 0;
+    return w.current_count > 0 && frame_listener_.matched() > 0 && reply_listener_.matched() > 0;
   }
 
   RobotDriver& driver_;
@@ -455,7 +464,6 @@ class Agent : public AgentLink {
   dds::DataWriter* join_writer_ = nullptr;
   dds::DataWriter* command_writer_ = nullptr;
   dds::DataWriter* rejections_writer_ = nullptr;
-  dds::DataReader* frame_reader_ = nullptr;
 };
 
 // robot_agent's driver: the controller runs in this process, stepped on every frame.

@@ -88,6 +88,11 @@ void setup_process_logging(const std::string& name, const std::string& file);
 dds::DataWriterQos state_writer_qos();
 /// Reader side of state_writer_qos(), keeping `depth` samples per instance.
 dds::DataReaderQos state_reader_qos(int depth = 1);
+/// An agent's reader of the join replies: reliable but volatile, so that a late joiner gets
+/// only the replies written after it matched, not the one the world keeps for every robot that
+/// joined before it (that history made a join O(N^2) in samples: docs/performance.md). A reply
+/// the world writes before it has matched the reader is lost; the agent asks again.
+dds::DataReaderQos join_reply_reader_qos();
 /// Volatile, keep-last `depth`: the per-tick streams. Best effort over shared memory (one host),
 /// which loses a sample only when a receiver's queue overflows, without the acknowledgement
 /// traffic and timer wake-ups of reliable delivery (those were most of a tick's cost); reliable
