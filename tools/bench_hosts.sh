@@ -96,13 +96,8 @@ inventory=$tmp/hosts.yaml
 sets=(--set "robots.count=$agents" --set "duration_s=$duration")
 [[ -n ${DEADLINE_S:-} ]] && sets+=(--set "clock.step_deadline_s=$DEADLINE_S")
 
-tick_of() {
-  local s
-  s=$(cat "$1/status.json" 2>/dev/null) || { echo -1; return; }
-  [[ $s == *'"running"'* || $s == *'"finished"'* ]] || { echo -1; return; }
-  s=${s#*\"tick\":}
-  echo "${s%%[,\}]*}"
-}
+# tick_of, find_agents, pick_robots
+source "$src/tools/bench_common.sh"
 
 echo "bench_hosts: $agents agents over $hosts hosts (${netem:-no netem}), $duration s simulated," \
   "domain $domain, seed $seed, kill $kill_n at tick $at, launch args '${LAUNCH_ARGS:-}'; $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)"
@@ -115,12 +110,8 @@ killed=""
 if ((kill_n > 0)); then
   while kill -0 "$launch" 2>/dev/null && (($(tick_of "$out") < 0)); do sleep 0.2; done
   kill -0 "$launch" 2>/dev/null || { tail -5 "$tmp/launch.out" >&2; fail "the launch ended before its first tick"; }
-  declare -A pid_of=()
-  for p in $(pgrep -P "$launch" -f robot_agent); do
-    id=$(tr '\0' ' ' <"/proc/$p/cmdline" 2>/dev/null | sed -nE 's/.*--id ([0-9]+) .*/\1/p')
-    [[ -n $id ]] && pid_of[$id]=$p
-  done
-  killed=$(seq 0 $((agents - 1)) | shuf -n "$kill_n" --random-source=<(yes "$seed") | sort -n | tr '\n' ' ')
+  find_agents "$launch"
+  killed=$(pick_robots "$agents" "$kill_n" "$seed")
   victims=()
   for k in $killed; do [[ -n ${pid_of[$k]:-} ]] && victims+=("${pid_of[$k]}"); done
   ((${#victims[@]} == kill_n)) || fail "found ${#victims[@]} of the $kill_n agents to kill"

@@ -20,14 +20,8 @@ domain=${DOMAIN:-48}
 tmp=$(mktemp -d /tmp/swarm-bench-mass-kill-XXXXXX)
 [[ -n ${KEEP:-} ]] && echo "runs kept in $tmp" || trap 'rm -rf "$tmp"' EXIT
 
-# The tick in the run's status file (-1 before the run).
-tick_of() {
-  local s
-  s=$(cat "$1/status.json" 2>/dev/null) || { echo -1; return; }
-  [[ $s == *'"running"'* || $s == *'"finished"'* ]] || { echo -1; return; }
-  s=${s#*\"tick\":}
-  echo "${s%%[,\}]*}"
-}
+# tick_of, find_agents, pick_robots
+source "$src/tools/bench_common.sh"
 
 now_us() { echo $((${EPOCHREALTIME/./})); }
 
@@ -43,12 +37,8 @@ for ((i = 0; i < runs; i++)); do
   # Once the run is on, every agent runs: the launch's agents by robot id, and KILL of them,
   # chosen by the run's number (found before the tick, so that the kill comes at it).
   while kill -0 "$launch" 2>/dev/null && (($(tick_of "$out") < 0)); do sleep 0.05; done
-  declare -A pid_of=()
-  for p in $(pgrep -P "$launch" -f robot_agent); do
-    id=$(tr '\0' ' ' <"/proc/$p/cmdline" 2>/dev/null | sed -nE 's/.*--id ([0-9]+) .*/\1/p')
-    [[ -n $id ]] && pid_of[$id]=$p
-  done
-  killed=$(seq 0 $((agents - 1)) | shuf -n "$kill_n" --random-source=<(yes "$i") | sort -n | tr '\n' ' ')
+  find_agents "$launch"
+  killed=$(pick_robots "$agents" "$kill_n" "$i")
   victims=()
   for k in $killed; do [[ -n ${pid_of[$k]:-} ]] && victims+=("${pid_of[$k]}"); done
   while kill -0 "$launch" 2>/dev/null && (($(tick_of "$out") < at)); do sleep 0.02; done
