@@ -18,6 +18,8 @@ target_link_libraries(swarm PRIVATE swarm::world_server swarm::launch_hosts swar
   CLI11::CLI11 yaml-cpp swarm_warnings)
 # launch --security checks every process's credentials before it starts one (OpenSSL only).
 target_link_libraries(swarm PRIVATE swarm_security_check)
+# launch forks its agents: robot_agent's code (run_robot_agent) is in swarm too.
+target_link_libraries(swarm PRIVATE swarm::robot_agent_shell)
 # `swarm view` (tools/view): the web viewer of recordings and live runs.
 add_subdirectory(view)
 target_link_libraries(swarm PRIVATE swarm::view)

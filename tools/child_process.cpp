@@ -1,9 +1,14 @@
 #include "child_process.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
+#include <sys/prctl.h>
+#include <unistd.h>
 
+#include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <stdexcept>
 
 extern char** environ;
@@ -37,6 +42,68 @@ pid_t spawn_process(const std::vector<std::string>& argv, int stdin_fd, const st
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) throw std::runtime_error("cannot start " + argv[0] + ": " + std::strerror(rc));
   return pid;
+}
+
+namespace {
+
+// The memory the kernel shows as this process's command line: main's argument strings and,
+// right after them, the environment's (as setproctitle(3) takes it). Empty until remembered.
+char* g_title_begin = nullptr;
+char* g_title_end = nullptr;
+
+// In a forked child: `argv`, joined by spaces, in place of the remembered command line. The
+// environment's strings move to the heap first, since they are overwritten.
+void set_command_line(const std::vector<std::string>& argv) {
+  const std::string name = std::filesystem::path(argv.at(0)).filename().string();
+  prctl(PR_SET_NAME, name.substr(0, 15).c_str());
+  if (!g_title_begin) return;
+  std::size_t count = 0;
+  while (environ[count]) ++count;
+  char** moved = new char*[count + 1];
+  for (std::size_t i = 0; i < count; ++i) moved[i] = strdup(environ[i]);
+  moved[count] = nullptr;
+  environ = moved;
+  std::string title;
+  for (const auto& a : argv) title += (title.empty() ? "" : " ") + a;
+  const std::size_t room = static_cast<std::size_t>(g_title_end - g_title_begin);
+  const std::size_t n = std::min(title.size(), room - 1);
+  std::memcpy(g_title_begin, title.data(), n);
+  std::memset(g_title_begin + n, 0, room - n);
+}
+
+}  // namespace
+
+void remember_command_line(int argc, char** argv) {
+  if (argc < 1) return;
+  char* end = argv[argc - 1] + std::strlen(argv[argc - 1]) + 1;
+  for (int i = 0; i < argc; ++i) {
+    if (argv[i] > end || argv[i] < argv[0]) return;  // not the kernel's layout: leave it
+  }
+  for (char** e = environ; *e && *e == end; ++e) end += std::strlen(*e) + 1;
+  g_title_begin = argv[0];
+  g_title_end = end;
+}
+
+pid_t fork_process(int (*entry)(int, char**), const std::vector<std::string>& argv,
+                   const std::string& out) {
+  std::fflush(nullptr);  // or the child writes this process's buffered output again
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error("cannot start " + argv.at(0) + ": " + std::strerror(errno));
+  if (pid > 0) return pid;
+  signal(SIGINT, SIG_DFL);
+  signal(SIGTERM, SIG_DFL);
+  const int in = open("/dev/null", O_RDONLY);
+  const int log = open(out.empty() ? "/dev/null" : out.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  if (in < 0 || log < 0 || dup2(in, 0) < 0 || dup2(log, 1) < 0 || dup2(log, 2) < 0) _exit(127);
+  close_range(3, ~0U, 0);
+  set_command_line(argv);
+  std::vector<std::string> args = argv;  // entry may modify its arguments, as main may
+  std::vector<char*> cargs;
+  for (auto& a : args) cargs.push_back(a.data());
+  cargs.push_back(nullptr);
+  const int rc = entry(static_cast<int>(args.size()), cargs.data());
+  std::fflush(nullptr);
+  _exit(rc);
 }
 
 }  // namespace swarm

@@ -16,4 +16,18 @@ namespace swarm {
 pid_t spawn_process(const std::vector<std::string>& argv, int stdin_fd, const std::string& out,
                     const std::string& err);
 
+/// Remembers main's arguments, so that a child of fork_process() can show its own command line
+/// in their place (ps, pgrep -f, /proc/PID/cmdline). Call it first thing in main.
+void remember_command_line(int argc, char** argv);
+
+/// Starts `entry(argv)` in a child forked from this process, which must have one thread only
+/// (a fork copies just the calling thread): stdin on /dev/null, stdout and stderr appended to
+/// `out`, no other descriptor, SIGINT and SIGTERM at their defaults, `argv` as its command line
+/// (see remember_command_line) and argv[0]'s file name as its process name; the child exits
+/// with what `entry` returns. Against spawn_process() of a program whose code this process
+/// holds, the child skips loading and relocating that program's shared libraries (Fast DDS:
+/// about 15 ms of CPU per process here; docs/performance.md). Returns the child's pid.
+pid_t fork_process(int (*entry)(int, char**), const std::vector<std::string>& argv,
+                   const std::string& out);
+
 }  // namespace swarm

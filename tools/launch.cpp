@@ -19,8 +19,11 @@
 #include <sstream>
 #include <thread>
 
+#include <spdlog/spdlog.h>
+
 #include "child_process.h"
 #include "host_plan.h"
+#include "swarm/agent/robot_agent_shell.h"
 #include "swarm/idl/join_timeout.h"
 #include "swarm/idl/participant_ids.h"
 #include "swarm/idl/security_check.h"
@@ -40,6 +43,14 @@ volatile sig_atomic_t g_interrupted = 0;
 // Starts `argv` with stdout and stderr appended to `log`; returns its pid (throws on failure).
 pid_t spawn_logged(const std::vector<std::string>& argv, const std::string& log) {
   return spawn_process(argv, -1, log, log);
+}
+
+// robot_agent's main, run in a child forked from launch (fork_process): the same code as the
+// executable's, whose loggers are flushed before the child exits.
+int forked_agent_main(int argc, char** argv) {
+  const int rc = run_robot_agent(argc, argv);
+  spdlog::shutdown();
+  return rc;
 }
 
 // The world server's status.json (null until it is written).
@@ -149,6 +160,10 @@ void LaunchCommand::add_to(CLI::App& app) {
   command_->add_option("--joining", joining_,
                        "Agents started and not yet joined at once (default " +
                            std::to_string(kJoiningPerCore) + " per core; 0: all at once)");
+  command_->add_flag("--exec-agents", exec_agents_,
+                     "Start each agent as a robot_agent program of its own (the default forks "
+                     "them from this process, which holds the same code: a faster start, since "
+                     "a new program loads Fast DDS afresh; docs/performance.md)");
   command_->add_option("--security", security_,
                        "DDS Security: run every process with its credentials from this directory "
                        "(deploy/make_security.sh DIR N; deploy/README.md)");
@@ -275,13 +290,16 @@ std::optional<int> LaunchCommand::run() {
     return pid;
   };
   // With --hosts, on `host`: the program from the host's bin directory, the log over ssh.
+  // A robot_agent on this host (agent = true) is forked from launch unless --exec-agents.
   auto start_child = [&](const std::string& name, std::vector<std::string> argv,
-                         const Host* host = nullptr) {
+                         const Host* host = nullptr, bool agent = false) {
     // With --security, every process of ours takes its credentials from DIR (on its own host).
     if (!security_.empty()) argv.insert(argv.end(), {"--security", security_});
     if (!plan || !host) {
       argv.insert(argv.end(), {"--log", logs + name + ".log"});
-      children[spawn_logged(argv, logs + name + ".out")] = name;
+      const std::string out_file = logs + name + ".out";
+      children[agent && !exec_agents_ ? fork_process(forked_agent_main, argv, out_file)
+                                      : spawn_logged(argv, out_file)] = name;
       return;
     }
     argv[0] = host->bin_dir + "/" + fs::path(argv[0]).filename().string();
@@ -344,7 +362,7 @@ std::optional<int> LaunchCommand::run() {
         } else {
           start_child("robot_agent_" + r, {(bin / "robot_agent").string(), "--id", r, "--domain",
                                            dom, "--lease", lease},
-                      plan ? &plan->robot_host(k) : nullptr);
+                      plan ? &plan->robot_host(k) : nullptr, true);
         }
       } catch (const std::exception& e) {
         std::fprintf(stderr, "launch: %s\n", e.what());

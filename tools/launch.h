@@ -42,6 +42,7 @@ class LaunchCommand {
   std::vector<std::string> firmware_;  // K=COMMAND: robot K on a gateway and that firmware
   std::string hosts_;  // --hosts FILE: the inventory the run is spread over (docs/hosts.md)
   std::string security_;  // DDS Security credentials (deploy/make_security.sh); empty: none
+  bool exec_agents_ = false;  // agents as programs of their own, not forked from launch
 };
 
 }  // namespace swarm

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "child_process.h"
 #include "experiment.h"
 #include "export.h"
 #include "launch.h"
@@ -302,6 +303,7 @@ std::optional<int> unknown_command(CLI::App& app, int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  swarm::remember_command_line(argc, argv);  // launch's forked agents show their own
   CLI::App app{"swarmsim: foraging robot swarm simulator"};
   app.require_subcommand(1);
 

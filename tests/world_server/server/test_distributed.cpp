@@ -372,6 +372,59 @@ TEST_CASE("a 10-agent launch runs to the end and every process it started is gon
   CHECK(left == 0);
 }
 
+// The children of `parent` named `comm`: pid and command line (arguments joined by spaces).
+static std::map<pid_t, std::string> children_named(pid_t parent, const std::string& comm) {
+  std::map<pid_t, std::string> out;
+  for (const auto& [pid, cmd] : command_lines()) {
+    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+    std::string line;
+    std::getline(stat, line);
+    const auto close = line.rfind(')');  // pid (comm) state ppid ...
+    if (close == std::string::npos) continue;
+    std::istringstream rest(line.substr(close + 2));
+    char state = 0;
+    pid_t ppid = 0;
+    rest >> state >> ppid;
+    if (ppid == parent && line.substr(line.find('(') + 1, close - line.find('(') - 1) == comm) {
+      out[pid] = cmd;
+    }
+  }
+  return out;
+}
+
+TEST_CASE("swarm launch forks its agents, each shown as robot_agent with its own command line, and "
+          "--exec-agents, which starts the program instead, gives the same run",
+          "[distributed][parity]") {
+  Processes p(26);
+  const std::string sc = p.write("fork.yaml", small_scenario(4, 100.0));
+  const fs::path out = p.dir() / "run";  // where p.tick() reads the status
+  const pid_t launch = p.start_group("launch", {"/bin/sh", "-c", "exec " + bin("swarm") +
+                                                    " launch " + sc + " --domain " + p.domain() +
+                                                    " --out " + out.string()});
+  REQUIRE(p.wait_for_tick(1));
+  // ps, pgrep -f and tools/bench_common.sh find an agent by its name and `--id K`.
+  const auto agents = children_named(launch, "robot_agent");
+  std::set<std::string> ids;
+  for (const auto& [pid, cmd] : agents) {
+    INFO(cmd);
+    const auto at = cmd.find("robot_agent --id ");
+    REQUIRE(at != std::string::npos);
+    CHECK(cmd.find(" --domain " + p.domain() + " ") != std::string::npos);
+    ids.insert(cmd.substr(at + 17, cmd.find(' ', at + 17) - at - 17));
+  }
+  CHECK(ids == std::set<std::string>{"0", "1", "2", "3"});
+  REQUIRE(p.wait(launch, 120) == 0);
+  const auto forked = read_json(out / "summary.json");
+  const auto exec = read_json(p.launch(sc, "--exec-agents", "exec") / "summary.json");
+  const auto in_process = read_json(p.run_in_process(sc) / "summary.json");
+  REQUIRE(forked["ticks"] == 1000);
+  CHECK(forked["missed_commands"] == 0);
+  CHECK(exec["missed_commands"] == 0);
+  CHECK(forked["trajectory_hash"] == in_process["trajectory_hash"]);
+  CHECK(exec["trajectory_hash"] == in_process["trajectory_hash"]);
+  CHECK(processes_on_domain(p.domain()) == 0);
+}
+
 TEST_CASE("a launch that starts agents three at a time, as others join, is the in-process run",
           "[distributed]") {
   Processes p(40);
