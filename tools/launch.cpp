@@ -216,14 +216,14 @@ std::optional<int> LaunchCommand::run() {
                  "from 7400)\n", domain, idl::kMaxDomainId);
     return kExitBadInput;
   }
-  // More agent processes per core than were ever tried on our 2-core test machine (320 joined
-  // there, in about 75 s): say so before starting them.
-  constexpr int kAgentsPerCoreTried = 160;
+  // More agent processes per core than were ever tried on our 2-core test machine (480 joined
+  // there, in about 35 s): say so before starting them.
+  constexpr int kAgentsPerCoreTried = 240;
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (sc.robots.count > kAgentsPerCoreTried * cores) {
     std::fprintf(stderr,
                  "launch: warning: %d agent processes on %d cores: more per core than ever tried "
-                 "(on 2 cores 320 agents joined in about 75 s; see docs/performance.md)\n",
+                 "(on 2 cores 480 agents joined in about 35 s; see docs/performance.md)\n",
                  sc.robots.count, cores);
   }
   // Every process's credentials, before any is started (with --hosts they are on the hosts).
