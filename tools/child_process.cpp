@@ -6,6 +6,7 @@
 #include <sys/prctl.h>
 #include <unistd.h>
 
+#include <cerrno>  // errno, program_invocation_name (GNU)
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -56,6 +57,9 @@ char* g_title_end = nullptr;
 void set_command_line(const std::vector<std::string>& argv) {
   const std::string name = std::filesystem::path(argv.at(0)).filename().string();
   prctl(PR_SET_NAME, name.substr(0, 15).c_str());
+  // glibc's names of the program (in its messages) point into the memory overwritten below.
+  program_invocation_name = strdup(argv[0].c_str());
+  program_invocation_short_name = strdup(name.c_str());
   if (!g_title_begin) return;
   std::size_t count = 0;
   while (environ[count]) ++count;
