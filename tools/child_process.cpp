@@ -75,6 +75,19 @@ void set_command_line(const std::vector<std::string>& argv) {
   std::memset(g_title_begin + n, 0, room - n);
 }
 
+// This process's thread count, from /proc (0 if unknown).
+int thread_count() {
+  std::FILE* f = std::fopen("/proc/self/status", "r");
+  if (!f) return 0;
+  char line[256];
+  int threads = 0;
+  while (std::fgets(line, sizeof line, f)) {
+    if (std::sscanf(line, "Threads: %d", &threads) == 1) break;
+  }
+  std::fclose(f);
+  return threads;
+}
+
 }  // namespace
 
 void remember_command_line(int argc, char** argv) {
@@ -90,6 +103,10 @@ void remember_command_line(int argc, char** argv) {
 
 pid_t fork_process(int (*entry)(int, char**), const std::vector<std::string>& argv,
                    const std::string& out) {
+  // A child forked beside other threads could find a lock held for ever by one that it lacks.
+  if (thread_count() > 1) {
+    throw std::logic_error("cannot fork " + argv.at(0) + ": this process has other threads");
+  }
   std::fflush(nullptr);  // or the child writes this process's buffered output again
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error("cannot start " + argv.at(0) + ": " + std::strerror(errno));

@@ -163,7 +163,8 @@ void LaunchCommand::add_to(CLI::App& app) {
   command_->add_flag("--exec-agents", exec_agents_,
                      "Start each agent as a robot_agent program of its own (the default forks "
                      "them from this process, which holds the same code: a faster start, since "
-                     "a new program loads Fast DDS afresh; docs/performance.md)");
+                     "a new program loads Fast DDS afresh; docs/performance.md). Agents on other "
+                     "hosts (--hosts) are always programs");
   command_->add_option("--security", security_,
                        "DDS Security: run every process with its credentials from this directory "
                        "(deploy/make_security.sh DIR N; deploy/README.md)");
