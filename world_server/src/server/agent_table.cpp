@@ -82,6 +82,14 @@ std::vector<std::pair<RobotId, std::string>> AgentTable::participant_gone(
   return lost;
 }
 
+std::set<ParticipantKey> AgentTable::live_participants() const {
+  std::set<ParticipantKey> out;
+  for (const Slot& slot : slots_) {
+    if (slot.live) out.insert(slot.participant);
+  }
+  return out;
+}
+
 void AgentTable::start_run() { running_ = true; }
 
 void AgentTable::begin_tick(Tick t, double frames_sent_s) {

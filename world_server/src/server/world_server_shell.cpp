@@ -17,6 +17,7 @@
 #include <fstream>
 #include <mutex>
 #include <random>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -303,8 +304,7 @@ class DistributedWorld : public TickDriver {
     if (const std::uint64_t n = stall_.stalls()) {
       spdlog::warn("the world stalled {} time(s) in this run (see the lines \"stuck for\" above)", n);
     }
-    // Give agents a moment to see the finished status before the participant goes away.
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    wait_for_agents_to_leave();
     return g_stop ? kExitInterrupted : kExitOk;
   }
 
@@ -535,6 +535,30 @@ class DistributedWorld : public TickDriver {
   void log_lost(RobotId r, const std::string& why) {
     spdlog::warn("robot {} lost at tick {}: {}; its body stays, wheels stopped", r,
                  loop_.world().tick(), why);
+  }
+
+  // After the finished status: the world's participant stays until every agent that drives a
+  // live robot has seen it and left (its participant removed), at least 300 ms (for the
+  // bridge) and at most kLeaveGrace. A fixed 300 ms was too short for a starved agent: the
+  // status sample then went with the world's participant, and a gateway waited for the end
+  // of the run until launch stopped it (test_firmware_in_the_loop, about 1 in 6 under load).
+  void wait_for_agents_to_leave() {
+    constexpr auto kAtLeast = std::chrono::milliseconds(300);
+    constexpr auto kLeaveGrace = std::chrono::seconds(3);
+    const auto start = Clock::now();
+    std::set<ParticipantKey> waiting = agents_.live_participants();
+    std::unique_lock<std::mutex> lock(inbox_.mutex);
+    while (!g_stop) {
+      for (const auto& prefix : inbox_.dropped) waiting.erase(key_of(prefix));
+      inbox_.dropped.clear();
+      const auto waited = Clock::now() - start;
+      if ((waiting.empty() && waited >= kAtLeast) || waited >= kLeaveGrace) break;
+      inbox_.changed.wait_for(lock, std::chrono::milliseconds(20));
+    }
+    if (!waiting.empty() && !g_stop) {
+      spdlog::info("{} agent participant(s) still there {:.0f} s after the end of the run",
+                   waiting.size(), std::chrono::duration<double>(kLeaveGrace).count());
+    }
   }
 
   // Applies joins, drops and commands that arrived; called by the tick loop only.

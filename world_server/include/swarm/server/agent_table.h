@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -87,6 +88,8 @@ class AgentTable {
   /// The participant went away (its lease expired): every live robot it drove is lost, with
   /// why. Returns those robots.
   std::vector<std::pair<RobotId, std::string>> participant_gone(const ParticipantKey& who);
+  /// The participants that drive a live robot now.
+  std::set<ParticipantKey> live_participants() const;
 
   /// The run starts (commands are accepted from tick 0 on).
   void start_run();
