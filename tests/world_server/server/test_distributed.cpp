@@ -502,6 +502,33 @@ TEST_CASE("a stopped agent makes the world step at the deadline and count the mi
   REQUIRE(s["missed_commands"].get<int>() >= 1);
 }
 
+TEST_CASE("an agent stopped across the end of the run still sees it end: the world waits for "
+          "its live agents to leave",
+          "[distributed][faults]") {
+  Processes p(30);
+  // 600 ticks; once robot 1's agent is stopped the world steps at the 20 ms deadline, and the
+  // lease (5 s) outlasts the stop, so robot 1 is still live when the run ends.
+  const std::string sc =
+      p.write("end.yaml", small_scenario(3, 60.0, "clock: {step_deadline_s: 0.02}\n"));
+  p.start_world(sc, {"--lease", "5"});
+  p.start_bridge();
+  std::vector<pid_t> agents;
+  for (int r = 0; r < 3; ++r) agents.push_back(p.start_agent(r));
+  REQUIRE(p.wait_for_tick(500));
+  kill(agents[1], SIGSTOP);
+  const bool finished = p.wait_for_log("finished 600 ticks");
+  // Past the 300 ms for which the world used to stay: it had left when the agent went on,
+  // which then waited for the end of a run that had ended until it was stopped.
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  kill(agents[1], SIGCONT);
+  REQUIRE(finished);
+  INFO(slurp(p.dir() / "agent1-2.log"));
+  CHECK(p.wait(agents[1], 10) == 0);
+  CHECK(slurp(p.dir() / "agent1-2.log").find("run finished after") != std::string::npos);
+  REQUIRE(p.wait_world() == 0);
+  CHECK(p.summary()["robots_lost"].empty());
+}
+
 TEST_CASE("a second agent with a live id is refused, and a NaN speed is counted as rejected",
           "[distributed][faults]") {
   Processes p(35);

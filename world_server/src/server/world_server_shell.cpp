@@ -542,9 +542,12 @@ class DistributedWorld : public TickDriver {
   // bridge) and at most kLeaveGrace. A fixed 300 ms was too short for a starved agent: the
   // status sample then went with the world's participant, and a gateway waited for the end
   // of the run until launch stopped it (test_firmware_in_the_loop, about 1 in 6 under load).
+  // An agent that missed a status sample (its buffer reused while the agent was stopped) takes
+  // no later one before the repair, which the state writers' periodic heartbeat (3 s) brings:
+  // hence more than 3 s.
   void wait_for_agents_to_leave() {
     constexpr auto kAtLeast = std::chrono::milliseconds(300);
-    constexpr auto kLeaveGrace = std::chrono::seconds(3);
+    constexpr auto kLeaveGrace = std::chrono::seconds(5);
     const auto start = Clock::now();
     std::set<ParticipantKey> waiting = agents_.live_participants();
     std::unique_lock<std::mutex> lock(inbox_.mutex);
