@@ -15,6 +15,16 @@
 extern char** environ;
 
 namespace swarm {
+namespace {
+
+// How both spawners open a child's stdout and stderr: appended, created 0644; "" is /dev/null.
+constexpr int kOutputFlags = O_WRONLY | O_CREAT | O_APPEND;
+constexpr mode_t kOutputMode = 0644;
+const char* output_path(const std::string& file) {
+  return file.empty() ? "/dev/null" : file.c_str();
+}
+
+}  // namespace
 
 pid_t spawn_process(const std::vector<std::string>& argv, int stdin_fd, const std::string& out,
                     const std::string& err) {
@@ -28,14 +38,11 @@ pid_t spawn_process(const std::vector<std::string>& argv, int stdin_fd, const st
   } else {
     posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
   }
-  const int flags = O_WRONLY | O_CREAT | O_APPEND;
-  posix_spawn_file_actions_addopen(&actions, 1, out.empty() ? "/dev/null" : out.c_str(), flags,
-                                   0644);
+  posix_spawn_file_actions_addopen(&actions, 1, output_path(out), kOutputFlags, kOutputMode);
   if (err == out) {
     posix_spawn_file_actions_adddup2(&actions, 1, 2);
   } else {
-    posix_spawn_file_actions_addopen(&actions, 2, err.empty() ? "/dev/null" : err.c_str(), flags,
-                                     0644);
+    posix_spawn_file_actions_addopen(&actions, 2, output_path(err), kOutputFlags, kOutputMode);
   }
   pid_t pid = 0;
   // spawnp: a firmware, prefix or ssh command may name a program on PATH (qemu-arm, ssh ...).
@@ -114,7 +121,7 @@ pid_t fork_process(int (*entry)(int, char**), const std::vector<std::string>& ar
   signal(SIGINT, SIG_DFL);
   signal(SIGTERM, SIG_DFL);
   const int in = open("/dev/null", O_RDONLY);
-  const int log = open(out.empty() ? "/dev/null" : out.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  const int log = open(output_path(out), kOutputFlags, kOutputMode);
   if (in < 0 || log < 0 || dup2(in, 0) < 0 || dup2(log, 1) < 0 || dup2(log, 2) < 0) _exit(127);
   close_range(3, ~0U, 0);
   set_command_line(argv);
